@@ -32,14 +32,23 @@ PATH_SPECS = {
     },
     "spline": {
         "kind": "spline",
-        "waypoints": [[0, 0, 0], [50, 10, 2], [100, -5, 4], [150, 20, 3], [200, 0, 5], [260, 30, 9]],
+        "waypoints": [
+            [0, 0, 0],
+            [50, 10, 2],
+            [100, -5, 4],
+            [150, 20, 3],
+            [200, 0, 5],
+            [260, 30, 9],
+        ],
     },
 }
 
 
 def _rot(theta, psi):
     Rz = np.array([[np.cos(psi), -np.sin(psi), 0], [np.sin(psi), np.cos(psi), 0], [0, 0, 1]])
-    Ry = np.array([[np.cos(theta), 0, np.sin(theta)], [0, 1, 0], [-np.sin(theta), 0, np.cos(theta)]])
+    Ry = np.array(
+        [[np.cos(theta), 0, np.sin(theta)], [0, 1, 0], [-np.sin(theta), 0, np.cos(theta)]]
+    )
     return Rz @ Ry
 
 
@@ -207,7 +216,10 @@ def test_graph_paper_accepted():
     np.testing.assert_allclose(L @ np.ones(5), 0)
     ev = np.sort(np.linalg.eigvals(L).real)
     assert abs(ev[0]) < 1e-12 and ev[1] > 1e-3  # simple zero eigenvalue
-    assert CommGraph.from_neighbours([[4, 3], [0, 2], [4, 1], [1, 2], [0, 3]]).A.tolist() == PAPER_A.tolist()
+    assert (
+        CommGraph.from_neighbours([[4, 3], [0, 2], [4, 1], [1, 2], [0, 3]]).A.tolist()
+        == PAPER_A.tolist()
+    )
 
 
 def test_graph_two_components_rejected():

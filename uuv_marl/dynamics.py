@@ -220,7 +220,15 @@ def nu_dot(params: np.ndarray, eta: np.ndarray, nu: np.ndarray, tau: np.ndarray)
 def _nu_dot_loop(P, eta, nu, tau, out):
     for k in range(eta.shape[0]):
         r = accelerations(
-            P, nu[k, 0], nu[k, 1], nu[k, 2], nu[k, 3], nu[k, 4], eta[k, 3], tau[k, 0], tau[k, 1],
+            P,
+            nu[k, 0],
+            nu[k, 1],
+            nu[k, 2],
+            nu[k, 3],
+            nu[k, 4],
+            eta[k, 3],
+            tau[k, 0],
+            tau[k, 1],
             tau[k, 2],
         )
         for j in range(5):

@@ -65,14 +65,18 @@ class CommGraph:
             parts = []
             if no_recv:
                 parts.append(
-                    "vehicles " + ", ".join(map(str, no_recv)) + " never receive information from vehicle 0"
+                    "vehicles "
+                    + ", ".join(map(str, no_recv))
+                    + " never receive information from vehicle 0"
                 )
             if no_send:
                 parts.append(
-                    "vehicle 0 never receives information from vehicles " + ", ".join(map(str, no_send))
+                    "vehicle 0 never receives information from vehicles "
+                    + ", ".join(map(str, no_send))
                 )
             raise GraphError(
-                "adjacency: graph is not strongly connected (unreachable vehicles): " + "; ".join(parts)
+                "adjacency: graph is not strongly connected (unreachable vehicles): "
+                + "; ".join(parts)
             )
 
     @property

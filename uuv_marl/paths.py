@@ -272,7 +272,9 @@ class Path:
         """s(τ) = ∫_0^τ |p′| dτ (exact to quadrature accuracy inside [0, τ_max])."""
         tau = np.asarray(tau, dtype=np.float64)
         t = np.clip(tau, 0.0, self.tau_max)
-        i = np.clip(np.searchsorted(self._tau_grid, t, side="right") - 1, 0, len(self._tau_grid) - 2)
+        i = np.clip(
+            np.searchsorted(self._tau_grid, t, side="right") - 1, 0, len(self._tau_grid) - 2
+        )
         a = self._tau_grid[i]
         x = a[..., None] + 0.5 * (t - a)[..., None] * (_GL_X + 1.0)
         part = 0.5 * (t - a) * (self.ds_dtau(x) * _GL_W).sum(axis=-1)
@@ -339,7 +341,9 @@ def _pos(spec, key, field, default=None, allow_zero=False):
     if isinstance(val, bool) or not isinstance(val, (int, float)):
         raise PathSpecError(f"{field}.{key}", f"must be a number, got {type(val).__name__}")
     if not (val > 0 or (allow_zero and val == 0)) or not math.isfinite(val):
-        raise PathSpecError(f"{field}.{key}", f"must be {'>= 0' if allow_zero else '> 0'}, got {val}")
+        raise PathSpecError(
+            f"{field}.{key}", f"must be {'>= 0' if allow_zero else '> 0'}, got {val}"
+        )
     return float(val)
 
 
@@ -471,7 +475,10 @@ class SplinePath(Path):
             raise PathSpecError("path.waypoints", "consecutive waypoints must differ")
         t = np.concatenate([[0.0], np.cumsum(chord)])
         if smoothing > 0:
-            pp = [PPoly.from_spline(make_smoothing_spline(t, W[:, d], lam=smoothing)) for d in range(3)]
+            pp = [
+                PPoly.from_spline(make_smoothing_spline(t, W[:, d], lam=smoothing))
+                for d in range(3)
+            ]
         else:
             pp = [CubicSpline(t, W[:, d]) for d in range(3)]
         x = pp[0].x
@@ -502,12 +509,20 @@ def make_path(spec: Mapping, field: str = "path") -> Path:
     spec = dict(spec)
     kind = spec.pop("kind", None)
     if kind not in PATH_CLASSES:
-        raise PathSpecError(f"{field}.kind", f"unknown path kind {kind!r}; allowed: {sorted(PATH_CLASSES)}")
+        raise PathSpecError(
+            f"{field}.kind", f"unknown path kind {kind!r}; allowed: {sorted(PATH_CLASSES)}"
+        )
     try:
         if kind == "polynomial":
-            return PolynomialPath(spec["coeffs"], _pos(spec, "tau_max", field), spec.get("offset", (0, 0, 0)))
+            return PolynomialPath(
+                spec["coeffs"], _pos(spec, "tau_max", field), spec.get("offset", (0, 0, 0))
+            )
         if kind == "line":
-            return LinePath(_vec3(spec, "start", field), _vec3(spec, "direction", field), _pos(spec, "length", field))
+            return LinePath(
+                _vec3(spec, "start", field),
+                _vec3(spec, "direction", field),
+                _pos(spec, "length", field),
+            )
         if kind == "helix":
             return HelixPath(
                 _vec3(spec, "center", field), _pos(spec, "radius", field), float(spec.get("pitch", 0.0)),
@@ -519,7 +534,9 @@ def make_path(spec: Mapping, field: str = "path") -> Path:
                 int(_pos(spec, "n_legs", field)), float(spec.get("heading", 0.0)),
                 float(spec.get("depth_step", 0.0)),
             )  # fmt: skip
-        return SplinePath(spec["waypoints"], _pos(spec, "smoothing", field, default=0.0, allow_zero=True))
+        return SplinePath(
+            spec["waypoints"], _pos(spec, "smoothing", field, default=0.0, allow_zero=True)
+        )
     except KeyError as e:
         raise PathSpecError(f"{field}.{e.args[0]}", "missing required key") from None
     except PathSpecError as e:

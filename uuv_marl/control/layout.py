@@ -1,0 +1,85 @@
+"""Packed array layouts shared by the controller kernels and the batched simulator.
+
+Gains are packed per vehicle into ``G[i, :]`` (float64), controller internal states into
+``C[b, i, :]`` and per-step diagnostics into ``D[b, i, :]``.  ``inf`` disables a limit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# ---- gains G (n_vehicles, NG)
+K1, K2, K3, K4, K5, K6, K7, K8, EPS1, EPS2 = range(10)
+RATE_CAP = 10  # cap on r1, q1 (rad/s)
+TAU_F = 11  # dynamic-surface command filter time constant (s)
+CROSS = 12  # 1.0 = include backstepping cross terms
+U_GUARD = 13  # |u| guard in the speed law
+COORD_SIGN = 14  # −1 corrected law (40); +1 the paper's printed sign
+COORD_TAU = 15  # v̄_d filter time constant (s)
+V_MIN = 16
+V_MAX = 17
+KC = 18  # K_i of the coordination law
+V_D = 19  # nominal formation speed v_D
+ELL = 20  # ℓ_i: γ_i = s_i / ℓ_i
+LIM_TX, LIM_MY, LIM_MZ = 21, 22, 23  # actuator limits known to the controller
+# PID comparison autopilot (uuv_marl.control.pid)
+KP_PSI, KI_PSI, KD_PSI, KP_TH, KI_TH, KD_TH, KP_U, KI_U, LOOKAHEAD, KC_PID = range(24, 34)
+NG = 34
+
+# ---- controller state C (B, N, NC)
+C_TAU, C_S, C_R1F, C_Q1F, C_VDF, C_IPSI, C_ITH, C_IU = range(8)
+NC = 8
+
+# ---- diagnostics D (B, N, ND)
+D_X1, D_Y1, D_Z1, D_PSIE, D_THE, D_AY, D_AZ, D_VBARD, D_SDOT, D_R1, D_Q1 = range(11)
+ND = 11
+
+CTRL_PAPER = 0
+CTRL_PID = 1
+CONTROLLERS = {"paper": CTRL_PAPER, "pid": CTRL_PID}
+
+#: Default gains of the PID comparison autopilot (see uuv_marl.control.pid).
+PID_DEFAULTS = {
+    "kp_psi": 1500.0,
+    "ki_psi": 30.0,
+    "kd_psi": 3000.0,
+    "kp_theta": 3000.0,
+    "ki_theta": 60.0,
+    "kd_theta": 4000.0,
+    "kp_u": 1500.0,
+    "ki_u": 100.0,
+    "lookahead": 10.0,
+    "kc": 1.0,
+}
+
+
+def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
+    """Pack a :class:`~uuv_marl.scenario.Scenario`'s gains into ``G`` (n_vehicles, NG)."""
+    c = scenario.controller
+    co = scenario.coordination
+    lim = scenario.disturbances.limits
+    n = scenario.n_vehicles
+    pidg = dict(PID_DEFAULTS, **(pid or {}))
+    G = np.zeros((n, NG))
+    G[:, K1 : EPS2 + 1] = [c.k1, c.k2, c.k3, c.k4, c.k5, c.k6, c.k7, c.k8, c.eps1, c.eps2]
+    G[:, RATE_CAP] = np.inf if c.rate_cap is None else c.rate_cap
+    G[:, TAU_F] = c.tau_f
+    G[:, CROSS] = 1.0 if c.cross_terms else 0.0
+    G[:, U_GUARD] = c.u_guard
+    G[:, COORD_SIGN] = c.coord_sign
+    G[:, COORD_TAU] = c.coord_filter_tau
+    G[:, V_MIN] = -np.inf if c.v_min is None else c.v_min
+    G[:, V_MAX] = np.inf if c.v_max is None else c.v_max
+    G[:, KC] = co.K
+    G[:, V_D] = co.v_D
+    G[:, ELL] = [v.path_scale for v in scenario.vehicles]
+    if lim.enabled:
+        G[:, LIM_TX : LIM_MZ + 1] = [lim.T_x, lim.M_y, lim.M_z]
+    else:
+        G[:, LIM_TX : LIM_MZ + 1] = np.inf
+    G[:, KP_PSI : KC_PID + 1] = [
+        pidg[k]
+        for k in ("kp_psi", "ki_psi", "kd_psi", "kp_theta", "ki_theta", "kd_theta", "kp_u", "ki_u")
+        + ("lookahead", "kc")
+    ]
+    return G

@@ -1,0 +1,194 @@
+"""The paper's controller, corrected (DESIGN.md §4): LOS guidance (4)-(5), virtual target
+(8), kinematic laws (6)-(7), dynamic-surface version of (24)-(25), speed law (26) and the
+coordination law (40).
+
+All functions are scalar numba kernels for one vehicle; the batched simulator calls them
+inside a compiled loop.  The controller reads only what a real vehicle has: its own
+measured η, ν and the coordination error built from its neighbours' γ.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from uuv_marl.control import layout as L
+from uuv_marl.dynamics import damping, kinematics, masses, saturate, sway_heave_accel
+from uuv_marl.frame import position_error, velocity_angles, wrap
+from uuv_marl.paths import path_eval, path_geometry
+
+
+@njit(cache=True, inline="always")
+def los_yaw(k1, eps1, y1):
+    """LOS yaw angle (4): δψ = arcsin(−k1 y1 / (y1² + ε1)); returns (δψ, A_y, ∂A_y/∂y1)."""
+    den = y1 * y1 + eps1
+    A = k1 * y1 / den
+    dA = k1 * (eps1 - y1 * y1) / (den * den)
+    A = min(max(A, -1.0), 1.0)
+    return math.asin(-A), A, dA
+
+
+@njit(cache=True, inline="always")
+def los_pitch(k2, eps2, z1):
+    """LOS pitch angle (5): δθ = arcsin(k2 z1 / (z1² + ε2)); returns (δθ, A_z, ∂A_z/∂z1)."""
+    den = z1 * z1 + eps2
+    A = k2 * z1 / den
+    dA = k2 * (eps2 - z1 * z1) / (den * den)
+    A = min(max(A, -1.0), 1.0)
+    return math.asin(A), A, dA
+
+
+@njit(cache=True, inline="always")
+def virtual_target_speed(vbar, psi_e, theta_e, k5, x1):
+    """Virtual-target law (8): ṡ = v̄ cos ψ_e cos θ_e + k5 x1 (may be negative)."""
+    return vbar * math.cos(psi_e) * math.cos(theta_e) + k5 * x1
+
+
+@njit(cache=True, inline="always")
+def yaw_rate_law(theta, k3, psi_e, dpsi, beta_dot, c1, sdot, dpsi_dot):
+    """Kinematic yaw law (6)/(27): r1 = cθ(−k3(ψ_e − δψ) − β̇ + c1 ṡ + δ̇ψ)."""
+    return math.cos(theta) * (-k3 * (psi_e - dpsi) - beta_dot + c1 * sdot + dpsi_dot)
+
+
+@njit(cache=True, inline="always")
+def pitch_rate_law(k4, theta_e, dth, c2, sdot, dth_dot, alpha_dot):
+    """Kinematic pitch law (7)/(28) with the α̇ sign corrected:
+    q1 = −k4(θ_e − δθ) + c2 ṡ + δ̇θ + α̇."""
+    return -k4 * (theta_e - dth) + c2 * sdot + dth_dot + alpha_dot
+
+
+@njit(cache=True, inline="always")
+def coordination_speed(v_D, sign, K, coord_err, v_min, v_max):
+    """Coordination law (40), corrected: v̄_d = sat(v_D − K (D⁻¹Lγ)_i, v_min, v_max).
+
+    ``sign`` = −1 is the corrected law; +1 reproduces the paper's printed (unstable) "+".
+    """
+    v = v_D + sign * K * coord_err
+    return min(max(v, v_min), v_max)
+
+
+@njit(cache=True, inline="always")
+def speed_law(m_u, d_u, u, v, w, vbar, vbar_dot_des, vdot, wdot, u_guard):
+    """Speed law (26), corrected coefficients (DESIGN.md §4):
+    T_x = (m_u/u)[v̄ v̄̇_des − v v̇_model − w ẇ_model] + d_u, with |u| guarded ≥ u_guard."""
+    ug = u
+    if abs(u) < u_guard:
+        ug = u_guard if u >= 0.0 else -u_guard
+    udot_des = (vbar * vbar_dot_des - v * vdot - w * wdot) / ug
+    return m_u * udot_des + d_u
+
+
+@njit(cache=True, inline="always")
+def surface_moment(m, x1f_dot, k, x, x1f, d):
+    """Dynamic-surface layer replacing (24)/(25): M = m (ẋ1_f − k (x − x1_f)) + d."""
+    return m * (x1f_dot - k * (x - x1f)) + d
+
+
+@njit(cache=True)
+def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, cf, ns, dt, diag):
+    """One 20 Hz step of the corrected paper controller for one vehicle.
+
+    ``Pm``: nominal model parameters; ``g``: packed gains; ``c``: controller state,
+    advanced in place by forward Euler; (x … r): measured state; ``coord_err``: (D⁻¹Lγ)_i
+    from received γ; (br, kd, cf, ns): the vehicle's packed path.  Writes diagnostics to
+    ``diag`` and returns (T_x, M_y, M_z).
+    """
+    tau_p = c[L.C_TAU]
+    pe = path_eval(br, kd, cf, ns, tau_p)
+    psi_f, th_f, c1, c2, sp = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
+    x1, y1, z1 = position_error(x, y, z, pe[0], pe[1], pe[2], psi_f, th_f)
+    beta, chi, a, b, h = velocity_angles(th, u, v, w)
+    psi_e = wrap(ps + beta - psi_f)
+    th_e = chi - th_f
+    vbar = math.sqrt(u * u + v * v + w * w)
+    sdot = virtual_target_speed(vbar, psi_e, th_e, g[L.K5], x1)
+    dpsi, Ay, dAy = los_yaw(g[L.K1], g[L.EPS1], y1)
+    dth, Az, dAz = los_pitch(g[L.K2], g[L.EPS2], z1)
+
+    m_u, m_v, m_w, m_q, m_r, m_ur, m_uq = masses(Pm)
+    d_u, d_v, d_w, d_q, d_r = damping(Pm, u, v, w, q, r, th)
+    vdm, wdm = sway_heave_accel(Pm, u, v, w, q, r, th)
+
+    # speed law (26) with the filtered coordination speed (40)
+    vd_cmd = coordination_speed(
+        g[L.V_D], g[L.COORD_SIGN], g[L.KC], coord_err, g[L.V_MIN], g[L.V_MAX]
+    )
+    vdf = c[L.C_VDF]
+    vdf_dot = (vd_cmd - vdf) / g[L.COORD_TAU]
+    vbar_dot_des = vdf_dot - g[L.K8] * (vbar - vdf)
+    Tx = speed_law(m_u, d_u, u, v, w, vbar, vbar_dot_des, vdm, wdm, g[L.U_GUARD])
+    Tx = saturate(Tx, g[L.LIM_TX])
+    udot = (Tx - d_u) / m_u  # from the thrust actually commanded
+
+    # analytic sideslip and flight-path-angle rates (DESIGN.md §4)
+    ct = math.cos(th)
+    st = math.sin(th)
+    adot = udot * ct + wdm * st + b * q
+    av2 = max(a * a + v * v, 1e-12)
+    beta_dot = (a * vdm - v * adot) / av2
+    n_up = -b
+    ndot = udot * st - wdm * ct + a * q
+    hh = max(h, 1e-9)
+    hdot = (a * adot + v * vdm) / hh
+    chi_dot = (hh * ndot - n_up * hdot) / max(vbar * vbar, 1e-12)
+    alpha_dot = q - chi_dot
+
+    # exact error rates ė = R_Fᵀ(ṗ − t̂ ṡ) − ω_F × e, with ω_F = ṡ(−c1 sθ_F, c2, c1 cθ_F)
+    xd, yd, zd, thd, psd = kinematics(th, ps, u, v, w, q, r)
+    tx_ = pe[3] / sp
+    ty_ = pe[4] / sp
+    tz_ = pe[5] / sp
+    rx = xd - tx_ * sdot
+    ry = yd - ty_ * sdot
+    rz = zd - tz_ * sdot
+    cpf = math.cos(psi_f)
+    spf = math.sin(psi_f)
+    ctf = math.cos(th_f)
+    stf = math.sin(th_f)
+    wx = -c1 * stf * sdot
+    wy = c2 * sdot
+    wz = c1 * ctf * sdot
+    y1dot = -spf * rx + cpf * ry - (wz * x1 - wx * z1)
+    z1dot = cpf * stf * rx + spf * stf * ry + ctf * rz - (wx * y1 - wy * x1)
+    dpsi_dot = -dAy * y1dot / math.sqrt(max(1.0 - Ay * Ay, 1e-12))
+    dth_dot = dAz * z1dot / math.sqrt(max(1.0 - Az * Az, 1e-12))
+
+    r1 = yaw_rate_law(th, g[L.K3], psi_e, dpsi, beta_dot, c1, sdot, dpsi_dot)
+    q1 = pitch_rate_law(g[L.K4], th_e, dth, c2, sdot, dth_dot, alpha_dot)
+    r1 = saturate(r1, g[L.RATE_CAP])
+    q1 = saturate(q1, g[L.RATE_CAP])
+
+    # dynamic-surface command filters
+    r1f = c[L.C_R1F]
+    q1f = c[L.C_Q1F]
+    r1f_dot = (r1 - r1f) / g[L.TAU_F]
+    q1f_dot = (q1 - q1f) / g[L.TAU_F]
+    Mz = surface_moment(m_r, r1f_dot, g[L.K6], r, r1f, d_r)
+    My = surface_moment(m_q, q1f_dot, g[L.K7], q, q1f, d_q)
+    if g[L.CROSS] != 0.0:
+        # backstepping cross terms cancelling (ψ_e − δψ) ε_r / cθ and (θ_e − δθ) ε_q in V̇
+        Mz -= m_r * (psi_e - dpsi) / ct
+        My -= m_q * (th_e - dth)
+    My = saturate(My, g[L.LIM_MY])
+    Mz = saturate(Mz, g[L.LIM_MZ])
+
+    # forward-Euler update of the controller's own states
+    c[L.C_R1F] = r1f + dt * r1f_dot
+    c[L.C_Q1F] = q1f + dt * q1f_dot
+    c[L.C_VDF] = vdf + dt * vdf_dot
+    c[L.C_TAU] = tau_p + dt * sdot / sp
+    c[L.C_S] = c[L.C_S] + dt * sdot
+
+    diag[L.D_X1] = x1
+    diag[L.D_Y1] = y1
+    diag[L.D_Z1] = z1
+    diag[L.D_PSIE] = psi_e
+    diag[L.D_THE] = th_e
+    diag[L.D_AY] = Ay
+    diag[L.D_AZ] = Az
+    diag[L.D_VBARD] = vdf
+    diag[L.D_SDOT] = sdot
+    diag[L.D_R1] = r1
+    diag[L.D_Q1] = q1
+    return Tx, My, Mz

@@ -1,0 +1,77 @@
+"""Classical comparison autopilot for the paper's Fig. 9 ("traditional" controller).
+
+A textbook decoupled autopilot on look-ahead LOS guidance, without the paper's
+backstepping or sideslip/attack-angle compensation:
+
+* guidance: ψ_d = ψ_F + atan(−y1/Δ), θ_d = θ_F + atan(z1/Δ) with look-ahead Δ
+  (default 10 m), along the same virtual target (8) as the paper's law;
+* heading PID: M_z = −k_p e_ψ − k_i ∫e_ψ − k_d r, e_ψ = wrap(ψ − ψ_d);
+* depth/pitch PID: M_y = −k_p e_θ − k_i ∫e_θ − k_d q, e_θ = θ − θ_d;
+* speed PI with drag feed-forward: T_x = −X_uu u|u| + k_p (u_d − u) + k_i ∫(u_d − u);
+* "simple speed consensus": u_d = sat(v_D − k_c (D⁻¹Lγ)_i, v_min, v_max); k_c = 0
+  disables coordination.
+
+Gains (see ``layout.PID_DEFAULTS``) were chosen by hand for the completed model at 3 m/s.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from uuv_marl import params as P_
+from uuv_marl.control import layout as L
+from uuv_marl.control.paper import virtual_target_speed
+from uuv_marl.dynamics import saturate
+from uuv_marl.frame import position_error, velocity_angles, wrap
+from uuv_marl.paths import path_eval, path_geometry
+
+
+@njit(cache=True)
+def pid_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, cf, ns, dt, diag):
+    """One step of the PID comparison autopilot; same signature as ``paper_control``."""
+    tau_p = c[L.C_TAU]
+    pe = path_eval(br, kd, cf, ns, tau_p)
+    psi_f, th_f, c1, c2, sp = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
+    x1, y1, z1 = position_error(x, y, z, pe[0], pe[1], pe[2], psi_f, th_f)
+    beta, chi, a, b, h = velocity_angles(th, u, v, w)
+    vbar = math.sqrt(u * u + v * v + w * w)
+    psi_e = wrap(ps + beta - psi_f)
+    th_e = chi - th_f
+    sdot = virtual_target_speed(vbar, psi_e, th_e, g[L.K5], x1)
+
+    la = g[L.LOOKAHEAD]
+    psi_d = psi_f + math.atan(-y1 / la)
+    th_d = th_f + math.atan(z1 / la)
+    e_psi = wrap(ps - psi_d)
+    e_th = th - th_d
+    Mz = -g[L.KP_PSI] * e_psi - g[L.KI_PSI] * c[L.C_IPSI] - g[L.KD_PSI] * r
+    My = -g[L.KP_TH] * e_th - g[L.KI_TH] * c[L.C_ITH] - g[L.KD_TH] * q
+
+    u_d = min(max(g[L.V_D] - g[L.KC_PID] * coord_err, g[L.V_MIN]), g[L.V_MAX])
+    e_u = u_d - u
+    Tx = -Pm[P_.X_UU] * u * abs(u) + g[L.KP_U] * e_u + g[L.KI_U] * c[L.C_IU]
+    Tx = saturate(Tx, g[L.LIM_TX])
+    My = saturate(My, g[L.LIM_MY])
+    Mz = saturate(Mz, g[L.LIM_MZ])
+
+    c[L.C_IPSI] = min(max(c[L.C_IPSI] + dt * e_psi, -5.0), 5.0)
+    c[L.C_ITH] = min(max(c[L.C_ITH] + dt * e_th, -5.0), 5.0)
+    c[L.C_IU] = min(max(c[L.C_IU] + dt * e_u, -5.0), 5.0)
+    c[L.C_VDF] = u_d
+    c[L.C_TAU] = tau_p + dt * sdot / sp
+    c[L.C_S] = c[L.C_S] + dt * sdot
+
+    diag[L.D_X1] = x1
+    diag[L.D_Y1] = y1
+    diag[L.D_Z1] = z1
+    diag[L.D_PSIE] = psi_e
+    diag[L.D_THE] = th_e
+    diag[L.D_AY] = 0.0
+    diag[L.D_AZ] = 0.0
+    diag[L.D_VBARD] = u_d
+    diag[L.D_SDOT] = sdot
+    diag[L.D_R1] = 0.0
+    diag[L.D_Q1] = 0.0
+    return Tx, My, Mz

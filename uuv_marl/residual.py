@@ -1,0 +1,61 @@
+"""The single composition function for applied controls (DESIGN.md §6).
+
+``τ = clip(τ_ref + α · a ⊙ τ_max, −τ_lim, τ_lim)`` in residual mode,
+``τ = clip(a ⊙ τ_max, −τ_lim, τ_lim)`` in direct mode, and ``τ = clip(τ_ref)`` in
+reference mode.  Actions are first clipped to [−1, 1].  The same kernel runs inside the
+batched simulator, so training, evaluation and the CLI all apply actions identically.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from uuv_marl.dynamics import saturate
+
+MODE_REFERENCE = 0
+MODE_RESIDUAL = 1
+MODE_DIRECT = 2
+MODES = {"reference": MODE_REFERENCE, "residual": MODE_RESIDUAL, "direct": MODE_DIRECT}
+
+#: Default action scale τ_max = [T_x, M_y, M_z]: the realistic actuator limits of DESIGN.md §2.
+TAU_MAX = np.array([2000.0, 5000.0, 5000.0])
+
+
+@njit(cache=True, inline="always")
+def compose_component(tau_ref, a, mode, alpha, tau_max, tau_lim):
+    """One control component of the composition rule (see module docstring)."""
+    if a > 1.0:
+        a = 1.0
+    elif a < -1.0:
+        a = -1.0
+    if mode == MODE_RESIDUAL:
+        t = tau_ref + alpha * a * tau_max
+    elif mode == MODE_DIRECT:
+        t = a * tau_max
+    else:
+        t = tau_ref
+    return saturate(t, tau_lim)
+
+
+@njit(cache=True)
+def _compose_many(tau_ref, act, mode, alpha, tau_max, tau_lim, out):
+    for k in range(tau_ref.shape[0]):
+        for j in range(3):
+            out[k, j] = compose_component(
+                tau_ref[k, j], act[k, j], mode, alpha, tau_max[j], tau_lim[j]
+            )
+
+
+def compose(
+    tau_ref, action, mode="residual", alpha=1.0, tau_max=TAU_MAX, tau_lim=None
+) -> np.ndarray:
+    """Vectorised composition for arrays shaped (…, 3); see the module docstring."""
+    tau_ref = np.asarray(tau_ref, dtype=np.float64)
+    shape = np.broadcast_shapes(tau_ref.shape, np.shape(action))
+    tr = np.ascontiguousarray(np.broadcast_to(tau_ref, shape).reshape(-1, 3))
+    ac = np.ascontiguousarray(np.broadcast_to(np.asarray(action, np.float64), shape).reshape(-1, 3))
+    lim = np.full(3, np.inf) if tau_lim is None else np.asarray(tau_lim, dtype=np.float64)
+    out = np.empty_like(tr)
+    _compose_many(tr, ac, MODES[mode], float(alpha), np.asarray(tau_max, np.float64), lim, out)
+    return out.reshape(shape)
