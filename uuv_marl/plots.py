@@ -42,7 +42,7 @@ __all__ = [
 ]
 
 DPI = 110
-_LOG_FLOOR = 1e-8
+_LOG_FLOOR = 1e-12
 
 
 def _new_figure(nrows: int = 1, ncols: int = 1, size=(9.0, 6.0), **kw):
