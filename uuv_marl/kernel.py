@@ -1,4 +1,4 @@
-"""The fused, compiled batch step: measurement → controller → composition → RK4.
+"""The fused, compiled batch step: composition → RK4 → measurement → controller.
 
 One call advances every (environment, vehicle) pair by one 20 Hz control period.  It is
 the only place that glues the per-equation kernels together, and it is what the batched
@@ -17,10 +17,9 @@ from uuv_marl.residual import compose_component
 
 
 @njit(cache=True, inline="always")
-def _vehicle_step(
-    b, i, eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, ce, noise, sigma, cur, act, mode,
-    alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out, use_noise, use_act,
-):  # fmt: skip
+def _vehicle_control(b, i, eta, nu, C, D, Pm, G, br, kd, cf, ns, ce, noise, sigma, ctrl_kind, dt,
+                     tau_ref, use_noise):  # fmt: skip
+    """Reference controller on vehicle i's *measured* state; writes τ_ref and diagnostics."""
     e = eta[b, i]
     n = nu[b, i]
     if use_noise:
@@ -52,42 +51,54 @@ def _vehicle_step(
     tr[0] = Tx
     tr[1] = My
     tr[2] = Mz
-    to = tau_out[b, i]
-    for j in range(3):
-        a = act[b, i, j] if use_act else 0.0
-        to[j] = compose_component(tr[j], a, mode, alpha, tau_max[j], tau_lim[j])
-    rk4_vehicle(Pplant[b, i], e, n, to, cur[b], tau_lim, dt)
 
 
 @njit(cache=True, parallel=True)
 def batch_step(
     eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce, noise, use_noise,
     sigma, cur, act, use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out,
+    do_apply, do_control, active,
 ):  # fmt: skip
-    """Advance all environments by one step, in place.
+    """Advance all environments in place, in two phases per environment.
+
+    Apply phase (``do_apply``): compose the action with the τ_ref computed at the current
+    sample (:mod:`uuv_marl.residual`) into ``tau_out`` and advance the plant one RK4 step.
+    Control phase (``do_control``): build (D⁻¹Lγ)_i from the received γ and run the
+    reference controller on the (new) measured state, giving τ_ref for the next step.
 
     Shapes: η, ν (B, N, 5); C (B, N, NC); D (B, N, ND); Pplant (B, N, n_params);
     Pm (n_params,); G (N, NG); paths packed per vehicle; A (N, N); deg (N,);
     recv (B, N, N) the γ_j last received by i (used if ``use_recv``, else γ is exchanged
-    ideally); ce (B, N) scratch for (D⁻¹Lγ)_i; noise (B, N, 10) standard normals scaled by
-    sigma (10,); cur (B, 3); act (B, N, 3); τ_ref and τ_out (B, N, 3) outputs.
+    ideally); ce (B, N) output (D⁻¹Lγ)_i; noise (B, N, 10) standard normals scaled by
+    sigma (10,); cur (B, 3); act (B, N, 3); τ_ref and τ_out (B, N, 3); ``active`` (B,)
+    bool, environments left untouched where False.
     """
     B = eta.shape[0]
     N = eta.shape[1]
     for b in prange(B):
-        for i in range(N):
-            gi = C[b, i, L.C_S] / G[i, L.ELL]
-            acc = 0.0
-            for j in range(N):
-                if A[i, j] != 0.0:
-                    if use_recv:
-                        acc += A[i, j] * recv[b, i, j]
-                    else:
-                        acc += A[i, j] * C[b, j, L.C_S] / G[j, L.ELL]
-            ce[b, i] = gi - acc / deg[i] if deg[i] > 0.0 else 0.0
-        for i in range(N):
-            _vehicle_step(
-                b, i, eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, ce, noise, sigma, cur, act,
-                mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out, use_noise,
-                use_act,
-            )  # fmt: skip
+        if not active[b]:
+            continue
+        if do_apply:
+            for i in range(N):
+                tr = tau_ref[b, i]
+                to = tau_out[b, i]
+                for j in range(3):
+                    a = act[b, i, j] if use_act else 0.0
+                    to[j] = compose_component(tr[j], a, mode, alpha, tau_max[j], tau_lim[j])
+                rk4_vehicle(Pplant[b, i], eta[b, i], nu[b, i], to, cur[b], tau_lim, dt)
+        if do_control:
+            for i in range(N):
+                gi = C[b, i, L.C_S] / G[i, L.ELL]
+                acc = 0.0
+                for j in range(N):
+                    if A[i, j] != 0.0:
+                        if use_recv:
+                            acc += A[i, j] * recv[b, i, j]
+                        else:
+                            acc += A[i, j] * C[b, j, L.C_S] / G[j, L.ELL]
+                ce[b, i] = gi - acc / deg[i] if deg[i] > 0.0 else 0.0
+            for i in range(N):
+                _vehicle_control(
+                    b, i, eta, nu, C, D, Pm, G, br, kd, cf, ns, ce, noise, sigma, ctrl_kind, dt,
+                    tau_ref, use_noise,
+                )  # fmt: skip

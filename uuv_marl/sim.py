@@ -95,7 +95,8 @@ class BatchSim:
         self.gamma_hist = np.zeros((d.comm.delay + 1, B, N))
         self.tau_ref = np.zeros((B, N, 3))
         self.tau = np.zeros((B, N, 3))
-        self._ce = np.zeros((B, N))
+        self.ce = np.zeros((B, N))
+        self._all = np.ones(B, dtype=np.bool_)
         self.noise = np.zeros((B, N, 10))
         self._zero_act = np.zeros((B, N, 3))
         self.ell = np.array([v.path_scale for v in sc.vehicles])
@@ -104,7 +105,7 @@ class BatchSim:
         self._eta0 = np.array([v.eta0 for v in sc.vehicles], dtype=np.float64)
         self._nu0 = np.array([v.nu0 for v in sc.vehicles], dtype=np.float64)
         self._tau0 = np.array(
-            [p.tau_of_s(v.s0) for p, v in zip(self.paths, sc.vehicles)], dtype=float
+            [p.tau_of_s(v.s0) for p, v in zip(self.paths, sc.vehicles, strict=True)], dtype=float
         )
         self._s0 = np.array([v.s0 for v in sc.vehicles], dtype=np.float64)
         self.max_pitch = np.deg2rad(sc.episode.max_pitch_deg)
@@ -158,6 +159,11 @@ class BatchSim:
         self.recv[idx] = gam[None, None, :]
         self.t[idx] = 0.0
         self.steps[idx] = 0
+        if self.use_noise:
+            self.noise[idx] = rng.standard_normal((k, N, 10))
+        active = np.zeros(self.B, dtype=np.bool_)
+        active[idx] = True
+        self._kernel(None, "reference", False, True, active)
 
     # ------------------------------------------------------------------ step
     @property
@@ -170,37 +176,44 @@ class BatchSim:
     ):
         """Advance every environment by one control period ``dt``.
 
-        ``action`` (B, N, 3) in [−1, 1] is composed with τ_ref according to ``mode``
-        ("reference", "residual" or "direct"), see :mod:`uuv_marl.residual`.
+        The τ_ref computed at the current sample is composed with ``action`` (B, N, 3) in
+        [−1, 1] according to ``mode`` ("reference", "residual" or "direct", see
+        :mod:`uuv_marl.residual`) and applied over the step; then the new state is measured
+        and the reference controller computes the next τ_ref.  Random draws, in order:
+        current (Gauss-Markov), measurement noise, communication dropout.
         """
         d = self.scenario.disturbances
-        if self.use_noise:
-            self.noise[...] = rng.standard_normal(self.noise.shape)
-        if self.use_recv:
-            self.gamma_hist = np.roll(self.gamma_hist, 1, axis=0)
-            self.gamma_hist[0] = self.gamma
-            delivered = self.gamma_hist[-1]  # delayed by comm.delay steps
-            ok = np.broadcast_to(self.A > 0, self.recv.shape)
-            if d.comm.dropout > 0:
-                ok = ok & (rng.random(self.recv.shape) >= d.comm.dropout)
-            np.copyto(self.recv, np.broadcast_to(delivered[:, None, :], self.recv.shape), where=ok)
         if d.current.enabled and d.current.gm_sigma > 0:
             tau_c = d.current.gm_tau
             self.gm += -self.gm * (self.dt / tau_c) + d.current.gm_sigma * np.sqrt(
                 2.0 * self.dt / tau_c
             ) * rng.standard_normal(self.gm.shape)
             self.cur[:, :2] = self.cur_mean[:, :2] + self.gm
+        if self.use_noise:
+            self.noise[...] = rng.standard_normal(self.noise.shape)
+        if self.use_recv:
+            # γ broadcast now arrives comm.delay steps later, unless the link drops it
+            self.gamma_hist = np.roll(self.gamma_hist, 1, axis=0)
+            self.gamma_hist[0] = self.gamma
+            delivered = self.gamma_hist[-1]
+            ok = np.broadcast_to(self.A > 0, self.recv.shape)
+            if d.comm.dropout > 0:
+                ok = ok & (rng.random(self.recv.shape) >= d.comm.dropout)
+            np.copyto(self.recv, np.broadcast_to(delivered[:, None, :], self.recv.shape), where=ok)
+        self._kernel(action, mode, True, True, self._all)
+        self.t += self.dt
+        self.steps += 1
+
+    def _kernel(self, action, mode, do_apply, do_control, active):
         use_act = action is not None
         act = self._zero_act if action is None else action
         batch_step(
             self.eta, self.nu, self.ctrl, self.diag, self.Pplant, self.Pm, self.G,
             self.bank.breaks, self.bank.kinds, self.bank.coef, self.bank.nseg, self.A, self.deg,
-            self.recv, self.use_recv, self._ce, self.noise, self.use_noise, self.sigma, self.cur,
+            self.recv, self.use_recv, self.ce, self.noise, self.use_noise, self.sigma, self.cur,
             act, use_act, MODES[mode], self.alpha, self.tau_max, self.tau_lim, self.ctrl_kind,
-            self.dt, self.tau_ref, self.tau,
+            self.dt, self.tau_ref, self.tau, do_apply, do_control, active,
         )  # fmt: skip
-        self.t += self.dt
-        self.steps += 1
 
     def failures(self) -> np.ndarray:
         """Failure code per (env, vehicle) for the current state; see ``FAILURES``."""
@@ -282,46 +295,39 @@ def run_closed_loop(
 
         it = tqdm(it, desc=f"{sc.name} [{controller}]", unit="step", mininterval=0.5)
     aborted, reason, t_abort, last = False, None, None, n_steps
-    for k in it:
+
+    def record(k):
         rec["eta"][k] = sim.eta[0]
         rec["nu"][k] = sim.nu[0]
-        rec["path_tau"][k] = sim.ctrl[0, :, L.C_TAU]
-        rec["s"][k] = sim.ctrl[0, :, L.C_S]
-        action = None if policy is None else policy(sim)
-        sim.step(rng, action, mode if policy is not None else "reference")
-        rec["control"][k] = sim.tau[0]
+        rec["path_tau"][k] = sim.diag[0, :, L.D_TAU]
+        rec["s"][k] = sim.diag[0, :, L.D_S]
         rec["tau_ref"][k] = sim.tau_ref[0]
         rec["vbar_d"][k] = sim.diag[0, :, L.D_VBARD]
         rec["errors"][k] = sim.diag[0, :, L.D_X1 : L.D_THE + 1]
         rec["los_arg"][k] = sim.diag[0, :, L.D_AY : L.D_AZ + 1]
+
+    for k in it:
+        record(k)
+        action = None if policy is None else policy(sim)
+        sim.step(rng, action, mode if policy is not None else "reference")
+        rec["control"][k] = sim.tau[0]
         code = sim.failures()[0]
         if code.any():
             aborted = True
             worst = int(code.max())
-            reason = (
-                FAILURES[worst]
-                + " (vehicles "
-                + ", ".join(str(i + 1) for i in np.nonzero(code == worst)[0])
-                + ")"
-            )
+            bad = ", ".join(str(i + 1) for i in np.nonzero(code == worst)[0])
+            reason = f"{FAILURES[worst]} (vehicles {bad})"
             t_abort = float((k + 1) * sc.dt)
             last = k
-            if worst != F_NONFINITE:  # keep the last finite state
+            if worst != F_NONFINITE:  # keep the last, still finite state
                 last = k + 1
-                rec["eta"][k + 1] = sim.eta[0]
-                rec["nu"][k + 1] = sim.nu[0]
-                rec["path_tau"][k + 1] = sim.ctrl[0, :, L.C_TAU]
-                rec["s"][k + 1] = sim.ctrl[0, :, L.C_S]
+                record(k + 1)
             break
     else:
-        rec["eta"][n_steps] = sim.eta[0]
-        rec["nu"][n_steps] = sim.nu[0]
-        rec["path_tau"][n_steps] = sim.ctrl[0, :, L.C_TAU]
-        rec["s"][n_steps] = sim.ctrl[0, :, L.C_S]
+        record(n_steps)
     Tn = last + 1
-    for key in ("control", "tau_ref", "vbar_d", "errors", "los_arg"):
-        if Tn - 1 >= 0 and Tn - 1 < T and Tn >= 2:
-            rec[key][Tn - 1] = rec[key][Tn - 2]
+    if Tn >= 2:  # the control at the final sample is computed but never applied
+        rec["control"][Tn - 1] = rec["control"][Tn - 2]
     out = {k: v[:Tn] for k, v in rec.items()}
     return Trajectory(
         scenario=sc,

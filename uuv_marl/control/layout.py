@@ -32,7 +32,8 @@ NC = 8
 
 # ---- diagnostics D (B, N, ND)
 D_X1, D_Y1, D_Z1, D_PSIE, D_THE, D_AY, D_AZ, D_VBARD, D_SDOT, D_R1, D_Q1 = range(11)
-ND = 11
+D_TAU, D_S = 11, 12  # virtual target τ_i and s_i used at this sample
+ND = 13
 
 CTRL_PAPER = 0
 CTRL_PID = 1
@@ -53,8 +54,34 @@ PID_DEFAULTS = {
 }
 
 
+def check_los_gains(G: np.ndarray) -> None:
+    """Raise ValueError unless every row of the packed gains satisfies the LOS condition.
+
+    The LOS angles (4)-(5) are δ = arcsin(∓k y/(y² + ε)); the argument's largest magnitude
+    is k/(2√ε), so the arcsin is defined for every error only if k² ≤ 4ε (DESIGN.md §4).
+    """
+    G = np.asarray(G, dtype=np.float64)
+    if G.ndim != 2 or G.shape[1] != NG:
+        raise ValueError(f"gains: expected shape (n_vehicles, {NG}), got {G.shape}")
+    for name, ename, ki, ei in (("k1", "eps1", K1, EPS1), ("k2", "eps2", K2, EPS2)):
+        k = G[:, ki]
+        e = G[:, ei]
+        bad = ~(k * k <= 4.0 * e)  # NaN counts as bad
+        if bad.any():
+            i = int(np.nonzero(bad)[0][0])
+            raise ValueError(
+                f"controller.{name}: {name}²={k[i] * k[i]:g} must be <= 4*{ename}="
+                f"{4.0 * e[i]:g} (LOS angle condition k² ≤ 4ε of eqs. (4)-(5), DESIGN.md §4; "
+                f"vehicle {i})"
+            )
+
+
 def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
-    """Pack a :class:`~uuv_marl.scenario.Scenario`'s gains into ``G`` (n_vehicles, NG)."""
+    """Pack a :class:`~uuv_marl.scenario.Scenario`'s gains into ``G`` (n_vehicles, NG).
+
+    Raises ValueError naming ``controller.k1`` / ``controller.k2`` if the LOS condition
+    k² ≤ 4ε is violated (guards gains built programmatically, bypassing the loader).
+    """
     c = scenario.controller
     co = scenario.coordination
     lim = scenario.disturbances.limits
@@ -82,4 +109,5 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
         for k in ("kp_psi", "ki_psi", "kd_psi", "kp_theta", "ki_theta", "kd_theta", "kp_u", "ki_u")
         + ("lookahead", "kc")
     ]
+    check_los_gains(G)
     return G

@@ -178,8 +178,11 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     c[L.C_Q1F] = q1f + dt * q1f_dot
     c[L.C_VDF] = vdf + dt * vdf_dot
     c[L.C_TAU] = tau_p + dt * sdot / sp
-    c[L.C_S] = c[L.C_S] + dt * sdot
+    s_now = c[L.C_S]
+    c[L.C_S] = s_now + dt * sdot
 
+    diag[L.D_TAU] = tau_p
+    diag[L.D_S] = s_now
     diag[L.D_X1] = x1
     diag[L.D_Y1] = y1
     diag[L.D_Z1] = z1
