@@ -1,0 +1,48 @@
+"""Reference controllers: the paper's law, corrected, and a PID comparison autopilot.
+
+Public names (imported lazily, so ``from uuv_marl.control import layout`` stays light):
+
+- :class:`ReferenceController` — policy object, measured (η, ν) → τ, for your own plant;
+- :func:`paper_control` / :func:`pid_control` — the compiled per-vehicle kernels;
+- :func:`pack_gains`, :func:`check_los_gains`, :data:`PID_DEFAULTS`, :data:`CONTROLLERS`
+  — packed gain layout (see :mod:`uuv_marl.control.layout`).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__all__ = [
+    "ReferenceController",
+    "DIAGNOSTICS",
+    "paper_control",
+    "pid_control",
+    "pack_gains",
+    "check_los_gains",
+    "PID_DEFAULTS",
+    "CONTROLLERS",
+]
+
+_WHERE = {
+    "ReferenceController": "policy",
+    "DIAGNOSTICS": "policy",
+    "paper_control": "paper",
+    "pid_control": "pid",
+    "pack_gains": "layout",
+    "check_los_gains": "layout",
+    "PID_DEFAULTS": "layout",
+    "CONTROLLERS": "layout",
+}
+
+
+def __getattr__(name: str):
+    mod = _WHERE.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,0 +1,230 @@
+"""Policy-object API of the reference controllers, for driving your own plant.
+
+:class:`ReferenceController` wraps the very same compiled per-vehicle kernels the batched
+simulator uses (:func:`uuv_marl.control.paper.paper_control`, the corrected paper law, and
+:func:`uuv_marl.control.pid.pid_control`, the PID comparison autopilot) behind a plain
+observation → τ interface::
+
+    ctrl = ReferenceController(load_scenario("paper_v0"))
+    ctrl.reset()
+    for k in range(n):
+        tau = ctrl.act(eta_meas, nu_meas)           # (N, 3) = [T_x, M_y, M_z]
+        eta, nu = my_plant_step(eta, nu, tau, dt)   # e.g. uuv_marl.dynamics.rk4_batch
+
+No equation is re-implemented here: one call of :meth:`ReferenceController.act` runs the
+kernels once per vehicle and advances their own states (virtual target τ_i, s_i, the r1/q1
+command filters, the v̄_d filter, PID integrators) by one control period ``scenario.dt``
+with forward Euler, exactly as one step of :class:`uuv_marl.sim.BatchSim` does.  Driving
+:func:`uuv_marl.dynamics.rk4_batch` with these τ reproduces
+:func:`uuv_marl.sim.run_closed_loop` bit for bit (``tests/test_controller.py``).
+
+Coordination (40) uses (D⁻¹Lγ)_i built from the γ_j each vehicle last *received*
+(``gamma_received``); by default the exchange is ideal (every vehicle receives the current
+γ of its neighbours).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from uuv_marl import params as P_
+from uuv_marl.control import layout as L
+from uuv_marl.control.paper import paper_control
+from uuv_marl.control.pid import pid_control
+from uuv_marl.graph import CommGraph
+from uuv_marl.paths import PathBank, make_path
+
+__all__ = ["ReferenceController", "DIAGNOSTICS"]
+
+#: Names of the per-vehicle diagnostics of the last :meth:`ReferenceController.act`.
+DIAGNOSTICS = {
+    "x1": L.D_X1,  # along-track error w.r.t. the virtual target (path frame), m
+    "y1": L.D_Y1,  # cross-track error, m
+    "z1": L.D_Z1,  # vertical error, m
+    "psi_e": L.D_PSIE,  # ψ_e = wrap(ψ + β − ψ_F), rad
+    "theta_e": L.D_THE,  # θ_e = χ − θ_F, rad
+    "los_arg_y": L.D_AY,  # arcsin argument A_y of (4)
+    "los_arg_z": L.D_AZ,  # arcsin argument A_z of (5)
+    "vbar_d": L.D_VBARD,  # filtered desired speed v̄_d of (40), m/s
+    "sdot": L.D_SDOT,  # virtual-target speed ṡ of (8), m/s
+    "r1": L.D_R1,  # kinematic yaw-rate command (6) after the rate cap, rad/s
+    "q1": L.D_Q1,  # kinematic pitch-rate command (7) after the rate cap, rad/s
+}
+
+
+@njit(cache=True)
+def _act(
+    kind, Pm, G, C, D, eta, nu, A, deg, recv, br, kd, cf, ns, dt, ce, tau
+):  # pragma: no cover - compiled
+    N = eta.shape[0]
+    # (D⁻¹Lγ)_i from the received γ_j; same arithmetic as uuv_marl.kernel.batch_step
+    for i in range(N):
+        gi = C[i, L.C_S] / G[i, L.ELL]
+        acc = 0.0
+        for j in range(N):
+            if A[i, j] != 0.0:
+                acc += A[i, j] * recv[i, j]
+        ce[i] = gi - acc / deg[i] if deg[i] > 0.0 else 0.0
+    for i in range(N):
+        e = eta[i]
+        n = nu[i]
+        if kind == L.CTRL_PID:
+            Tx, My, Mz = pid_control(
+                Pm, G[i], C[i], e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], n[3], n[4],
+                ce[i], br[i], kd[i], cf[i], ns[i], dt, D[i],
+            )  # fmt: skip
+        else:
+            Tx, My, Mz = paper_control(
+                Pm, G[i], C[i], e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], n[3], n[4],
+                ce[i], br[i], kd[i], cf[i], ns[i], dt, D[i],
+            )  # fmt: skip
+        tau[i, 0] = Tx
+        tau[i, 1] = My
+        tau[i, 2] = Mz
+
+
+class ReferenceController:
+    """The scenario's reference controller as a stateful policy: measured (η, ν) → τ.
+
+    Arguments
+    ---------
+    scenario : Scenario or str
+        Scenario (or bundled name); supplies the paths, gains, graph, v_D, ℓ_i, dt,
+        the nominal model parameters the controller uses and the initial ν / s_i.
+    kind : "paper" | "pid"
+        The corrected paper law (default) or the PID comparison autopilot.
+    gains : array (N, NG) or dict, optional
+        Packed gains (see :mod:`uuv_marl.control.layout`), or a dict of PID gains
+        overriding ``layout.PID_DEFAULTS``.  Default: ``pack_gains(scenario)``.  Packed
+        gains are checked for the LOS condition k² ≤ 4ε (ValueError naming
+        ``controller.k1`` / ``controller.k2``).
+
+    Actuator limits are those the scenario tells the controller about
+    (``disturbances.limits``); the returned τ is already clipped to them.
+    """
+
+    def __init__(self, scenario, kind: str = "paper", gains=None):
+        from uuv_marl.scenario import load_scenario
+
+        sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+        if kind not in L.CONTROLLERS:
+            raise ValueError(f"kind: unknown {kind!r}; allowed: {sorted(L.CONTROLLERS)}")
+        self.scenario = sc
+        self.kind = kind
+        self._kind = L.CONTROLLERS[kind]
+        self.N = N = sc.n_vehicles
+        self.dt = float(sc.dt)
+        if gains is None or isinstance(gains, dict):
+            G = L.pack_gains(sc, gains)
+        else:
+            G = np.array(gains, dtype=np.float64)
+            if G.ndim == 1:
+                G = np.broadcast_to(G, (N, G.shape[0])).copy()
+            if G.shape != (N, L.NG):
+                raise ValueError(f"gains: expected shape ({N}, {L.NG}), got {G.shape}")
+            L.check_los_gains(G)
+        self.G = np.ascontiguousarray(G)
+        self.paths = [
+            make_path({"kind": v.path.kind, **v.path.as_dict()}, field=f"vehicles[{i}].path")
+            for i, v in enumerate(sc.vehicles)
+        ]
+        self.bank = PathBank(self.paths)
+        graph = CommGraph(np.asarray(sc.coordination.adjacency))
+        self.A = np.ascontiguousarray(graph.A, dtype=np.float64)
+        self.deg = np.ascontiguousarray(graph.degree, dtype=np.float64)
+        self.Pm = P_.get_params(sc.params).to_array()
+        self.ell = self.G[:, L.ELL].copy()
+        self._C = np.zeros((N, L.NC))
+        self._D = np.zeros((N, L.ND))
+        self._ce = np.zeros(N)
+        self._tau = np.zeros((N, 3))
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self, s0=None) -> None:
+        """Reset the controller's own states.
+
+        Virtual targets start at arc length ``s0`` (scalar or (N,); default: the
+        scenario's ``vehicles[i].s0``); the r1/q1 filters at the scenario's initial r(0),
+        q(0); the v̄_d filter at v_D; integrators at zero.
+        """
+        sc = self.scenario
+        if s0 is None:
+            s = np.array([v.s0 for v in sc.vehicles], dtype=np.float64)
+        else:
+            s = np.broadcast_to(np.asarray(s0, dtype=np.float64), (self.N,)).copy()
+        nu0 = np.array([v.nu0 for v in sc.vehicles], dtype=np.float64)
+        C = self._C
+        C[...] = 0.0
+        C[:, L.C_TAU] = [p.tau_of_s(si) for p, si in zip(self.paths, s, strict=True)]
+        C[:, L.C_S] = s
+        C[:, L.C_R1F] = nu0[:, 4]
+        C[:, L.C_Q1F] = nu0[:, 3]
+        C[:, L.C_VDF] = sc.coordination.v_D
+        self._D[...] = 0.0
+        self._tau[...] = 0.0
+
+    def act(self, eta_meas, nu_meas, gamma_received=None) -> np.ndarray:
+        """One control period: τ (N, 3) = [T_x, M_y, M_z] from the measured state.
+
+        ``eta_meas``, ``nu_meas``: (N, 5) measured η = [x, y, z, θ, ψ] and
+        ν = [u, v, w, q, r].  ``gamma_received`` (N, N), optional: entry [i, j] is the γ_j
+        vehicle i last received (only entries with A[i, j] ≠ 0 are read); default: ideal
+        exchange of the current :attr:`gamma`.  Advances the controller's states by dt.
+        """
+        N = self.N
+        eta = np.ascontiguousarray(eta_meas, dtype=np.float64)
+        nu = np.ascontiguousarray(nu_meas, dtype=np.float64)
+        if eta.shape != (N, 5) or nu.shape != (N, 5):
+            raise ValueError(
+                f"eta_meas, nu_meas: expected shape ({N}, 5), got {eta.shape}, {nu.shape}"
+            )
+        if gamma_received is None:
+            recv = np.ascontiguousarray(np.broadcast_to(self.gamma[None, :], (N, N)))
+        else:
+            recv = np.ascontiguousarray(gamma_received, dtype=np.float64)
+            if recv.shape != (N, N):
+                raise ValueError(f"gamma_received: expected shape ({N}, {N}), got {recv.shape}")
+        b = self.bank
+        _act(
+            self._kind, self.Pm, self.G, self._C, self._D, eta, nu, self.A, self.deg, recv,
+            b.breaks, b.kinds, b.coef, b.nseg, self.dt, self._ce, self._tau,
+        )  # fmt: skip
+        return self._tau.copy()
+
+    __call__ = act
+
+    # ------------------------------------------------------------------ views
+    @property
+    def gamma(self) -> np.ndarray:
+        """Coordination states γ_i = s_i / ℓ_i, (N,)."""
+        return self._C[:, L.C_S] / self.ell
+
+    @property
+    def s(self) -> np.ndarray:
+        """Virtual-target arc lengths s_i, (N,)."""
+        return self._C[:, L.C_S].copy()
+
+    @property
+    def path_tau(self) -> np.ndarray:
+        """Virtual-target path parameters τ_i, (N,)."""
+        return self._C[:, L.C_TAU].copy()
+
+    @property
+    def coordination_error(self) -> np.ndarray:
+        """(D⁻¹Lγ)_i used by the last :meth:`act`, (N,)."""
+        return self._ce.copy()
+
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of the packed controller state (N, NC), see :mod:`~uuv_marl.control.layout`."""
+        return self._C.copy()
+
+    @property
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        """Per-vehicle diagnostics of the last :meth:`act` (see :data:`DIAGNOSTICS`)."""
+        return {k: self._D[:, j].copy() for k, j in DIAGNOSTICS.items()}
+
+    def __repr__(self) -> str:
+        return f"ReferenceController({self.scenario.name!r}, kind={self.kind!r}, N={self.N})"
