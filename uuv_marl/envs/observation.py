@@ -1,0 +1,127 @@
+"""Per-vehicle observation assembly (compiled), shared by every environment API.
+
+Each vehicle sees only local and neighbour information, as the paper assumes: its own
+*measured* state (with sensor noise when enabled), its path-frame errors at its virtual
+target, the path ahead, the coordination error built from the γ it has received, the
+reference controller's τ_ref and its own previous action.
+
+=====  ==========================  =====================================  =========
+index  name                        definition                             scale
+=====  ==========================  =====================================  =========
+0-2    x1, y1, z1                  path-frame position error (m)          ÷ 10
+3-4    sin ψ_e, cos ψ_e            heading error                          —
+5-6    sin θ_e, cos θ_e            flight-path (pitch) error              —
+7      u − v_D                     surge minus formation speed (m/s)      ÷ 1
+8-9    v, w                        sway, heave (m/s)                      ÷ 0.5
+10-11  q, r                        pitch, yaw rate (rad/s)                ÷ 0.2
+12     v̄ − v̄_d                     speed error (m/s)                      ÷ 1
+13-18  c1, c2 at +0, +10, +30 m    look-ahead curvature preview (1/m)     × 20
+19     (D⁻¹Lγ)_i                   coordination error (m)                 ÷ 10
+20-21  min, max_j (γ_i − γ_j)      progress relative to neighbours (m)    ÷ 10
+22-24  τ_ref                       reference control                      ÷ τ_max
+25-27  a_prev                      previous action                        —
+28     t / T                       episode time fraction                  —
+=====  ==========================  =====================================  =========
+
+Every entry is clipped to [−10, 10]; non-finite values are replaced by 0, so observations
+are never NaN even when the plant blows up (the episode then terminates).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from uuv_marl.control import layout as L
+from uuv_marl.paths import path_eval, path_geometry
+
+OBS_DIM = 29
+OBS_CLIP = 10.0
+PREVIEW_M = (0.0, 10.0, 30.0)
+OBS_NAMES = (
+    ["x1", "y1", "z1", "sin_psi_e", "cos_psi_e", "sin_theta_e", "cos_theta_e"]
+    + ["u_minus_vD", "v", "w", "q", "r", "speed_error"]
+    + [f"{c}_ahead_{int(d)}m" for d in PREVIEW_M for c in ("c1", "c2")]
+    + ["coord_error", "rel_progress_min", "rel_progress_max"]
+    + ["tau_ref_Tx", "tau_ref_My", "tau_ref_Mz", "prev_a_Tx", "prev_a_My", "prev_a_Mz", "time"]
+)
+assert len(OBS_NAMES) == OBS_DIM
+
+
+@njit(cache=True, inline="always")
+def _put(o, k, x):
+    if not math.isfinite(x):
+        x = 0.0
+    o[k] = min(max(x, -OBS_CLIP), OBS_CLIP)
+
+
+@njit(cache=True, parallel=True)
+def build_observations(
+    eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br, kd, cf, ns,
+    tau_ref, tau_max, prev_act, tfrac, active, out,
+):  # fmt: skip
+    """Fill ``out`` (B, N, OBS_DIM) for environments where ``active``; see module table."""
+    B = eta.shape[0]
+    N = eta.shape[1]
+    for b in prange(B):
+        if not active[b]:
+            continue
+        for i in range(N):
+            o = out[b, i]
+            d = D[b, i]
+            n = nu[b, i]
+            if use_noise:
+                mu = n[0] + sigma[5] * noise[b, i, 5]
+                mv = n[1] + sigma[6] * noise[b, i, 6]
+                mw = n[2] + sigma[7] * noise[b, i, 7]
+                mq = n[3] + sigma[8] * noise[b, i, 8]
+                mr = n[4] + sigma[9] * noise[b, i, 9]
+            else:
+                mu, mv, mw, mq, mr = n[0], n[1], n[2], n[3], n[4]
+            _put(o, 0, d[L.D_X1] / 10.0)
+            _put(o, 1, d[L.D_Y1] / 10.0)
+            _put(o, 2, d[L.D_Z1] / 10.0)
+            _put(o, 3, math.sin(d[L.D_PSIE]))
+            _put(o, 4, math.cos(d[L.D_PSIE]))
+            _put(o, 5, math.sin(d[L.D_THE]))
+            _put(o, 6, math.cos(d[L.D_THE]))
+            _put(o, 7, mu - G[i, L.V_D])
+            _put(o, 8, mv / 0.5)
+            _put(o, 9, mw / 0.5)
+            _put(o, 10, mq / 0.2)
+            _put(o, 11, mr / 0.2)
+            _put(o, 12, math.sqrt(mu * mu + mv * mv + mw * mw) - d[L.D_VBARD])
+            tau0 = d[L.D_TAU]
+            pe = path_eval(br[i], kd[i], cf[i], ns[i], tau0)
+            g0 = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
+            sp = max(g0[4], 1e-9)
+            for m in range(3):
+                ahead = 0.0 if m == 0 else (10.0 if m == 1 else 30.0)
+                if m == 0:
+                    c1, c2 = g0[2], g0[3]
+                else:
+                    pa = path_eval(br[i], kd[i], cf[i], ns[i], tau0 + ahead / sp)
+                    ga = path_geometry(pa[3], pa[4], pa[5], pa[6], pa[7], pa[8])
+                    c1, c2 = ga[2], ga[3]
+                _put(o, 13 + 2 * m, 20.0 * c1)
+                _put(o, 14 + 2 * m, 20.0 * c2)
+            _put(o, 19, ce[b, i] / 10.0)
+            gi = C[b, i, L.C_S] / G[i, L.ELL]
+            lo = math.inf
+            hi = -math.inf
+            for j in range(N):
+                if A[i, j] != 0.0:
+                    gj = recv[b, i, j] if use_recv else C[b, j, L.C_S] / G[j, L.ELL]
+                    dg = gi - gj
+                    lo = min(lo, dg)
+                    hi = max(hi, dg)
+            if lo > hi:
+                lo = 0.0
+                hi = 0.0
+            _put(o, 20, lo / 10.0)
+            _put(o, 21, hi / 10.0)
+            for j in range(3):
+                _put(o, 22 + j, tau_ref[b, i, j] / tau_max[j])
+                _put(o, 25 + j, prev_act[b, i, j])
+            _put(o, 28, tfrac[b])
