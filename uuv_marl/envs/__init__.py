@@ -1,0 +1,41 @@
+"""Environments over the batched simulator (imported lazily).
+
+- :class:`BatchEnv` — the batched core (arrays in, arrays out);
+- :func:`parallel_env` / :func:`env` / :data:`raw_env` — PettingZoo parallel and AEC
+  views (``uuv_formation_v0``), :class:`FormationParallelEnv`;
+- :class:`PathFollowingEnv` / :class:`FormationEnv` — Gymnasium envs registered as
+  ``uuv_marl/PathFollowing-v0`` and ``uuv_marl/Formation-v0``;
+- :class:`FormationViewer`, :func:`record_episode`, :func:`save_episode_gif` — rendering.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_WHERE = {
+    "BatchEnv": "batch",
+    "FormationParallelEnv": "parallel",
+    "parallel_env": "parallel",
+    "env": "parallel",
+    "raw_env": "parallel",
+    "PathFollowingEnv": "gym_envs",
+    "FormationEnv": "gym_envs",
+    "FormationViewer": "viewer",
+    "record_episode": "viewer",
+    "save_episode_gif": "viewer",
+}
+
+__all__ = list(_WHERE)
+
+
+def __getattr__(name: str):
+    mod = _WHERE.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
