@@ -104,8 +104,12 @@ class FormationViewer:
             pts = np.asarray(p.point(np.linspace(0.0, p.tau_max, 400)), dtype=float)
             ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "--", color=col[i], lw=0.8, alpha=0.7)
             lo, hi = np.minimum(lo, pts.min(0)), np.maximum(hi, pts.max(0))
-        e = self._eta
-        lo, hi = np.minimum(lo, e[:, :3].min(0)), np.maximum(hi, e[:, :3].max(0))
+        e = self._eta[:, :3]
+        e = e[np.isfinite(e).all(axis=1)]
+        if e.size:
+            lo, hi = np.minimum(lo, e.min(0)), np.maximum(hi, e.max(0))
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+            lo, hi = np.full(3, -1.0), np.full(3, 1.0)
         pad = 0.05 * max(float((hi - lo).max()), 1.0)
         ax.set_xlim(lo[0] - pad, hi[0] + pad)
         ax.set_ylim(lo[1] - pad, hi[1] + pad)
