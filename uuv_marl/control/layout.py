@@ -39,12 +39,12 @@ CTRL_PAPER = 0
 CTRL_PID = 1
 CONTROLLERS = {"paper": CTRL_PAPER, "pid": CTRL_PID}
 
-#: Default gains of the PID comparison autopilot (see uuv_marl.control.pid).
+#: Default gains of the PID comparison autopilot (tuning notes in uuv_marl.control.pid).
 PID_DEFAULTS = {
-    "kp_psi": 1500.0,
+    "kp_psi": 4000.0,
     "ki_psi": 30.0,
-    "kd_psi": 3000.0,
-    "kp_theta": 3000.0,
+    "kd_psi": 8000.0,
+    "kp_theta": 8000.0,
     "ki_theta": 60.0,
     "kd_theta": 4000.0,
     "kp_u": 1500.0,

@@ -11,7 +11,32 @@ backstepping or sideslip/attack-angle compensation:
 * "simple speed consensus": u_d = sat(v_D − k_c (D⁻¹Lγ)_i, v_min, v_max); k_c = 0
   disables coordination.
 
-Gains (see ``layout.PID_DEFAULTS``) were chosen by hand for the completed model at 3 m/s.
+Gains (``layout.PID_DEFAULTS``, units SI: N·m/rad, N·m·s/rad, N/(m/s), ...):
+
+=========  =======  ======================================================
+gain       value    role
+=========  =======  ======================================================
+kp_psi     4000     heading proportional, N·m/rad
+ki_psi     30       heading integral, N·m/(rad·s) (integrator clamped ±5)
+kd_psi     8000     yaw-rate damping, N·m·s/rad
+kp_theta   8000     pitch proportional, N·m/rad
+ki_theta   60       pitch integral, N·m/(rad·s) (integrator clamped ±5)
+kd_theta   4000     pitch-rate damping, N·m·s/rad
+kp_u       1500     surge proportional, N/(m/s)
+ki_u       100      surge integral, N/m (integrator clamped ±5)
+lookahead  10       LOS look-ahead Δ, m
+kc         1        speed-consensus gain, (m/s)/m
+=========  =======  ======================================================
+
+Tuning (by hand plus a small grid on paper_v0, completed model): the original
+kp_psi = 1500, kd_psi = 3000, kp_theta = 3000 left UUV 1 weaving ±15 m around its path
+at the 4.5 m/s speed clip for the whole run (the Munk moment grows with u², so the weak
+heading loop could not hold it), which in turn held the other four at 1.5 m/s (spacing
+error ≈ 20 m, never converging).  Raising the heading stiffness and damping
+(kp_psi 4000, kd_psi 8000) and the pitch stiffness (kp_theta 8000) fixes it: on paper_v0
+every UUV is within 0.5 m of its path from 69.0 s on, rms path distance after 150 s is
+0.027 m (0.044 m with sensor noise), and the spacing error stays < 0.5 m from 51.7 s on.
+There is no curvature feed-forward, so a small residual offset remains on curved paths.
 """
 
 from __future__ import annotations
