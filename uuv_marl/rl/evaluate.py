@@ -1,0 +1,417 @@
+"""``uuv-marl evaluate``: the analytic law, its tuned variant and RL agents on the same seeds.
+
+Episodes run as one batch (B = number of seeds).  Episode ``k`` is *seeded* by
+``seeds[k]``: its initial state perturbation, model mismatch and current direction are
+drawn from ``np.random.default_rng(seeds[k])``; the per-step noise (sensor noise,
+Gauss-Markov current, comm dropout) of the whole batch comes from
+``np.random.default_rng([*seeds, STEP_SALT])``.  Every policy therefore sees identical
+episodes (the draws per step do not depend on the actions).
+
+Metrics per policy (means over episodes; each episode averages over its N vehicles):
+
+- ``mean_cost`` / ``std_cost``: episode cost = negative per-vehicle return, including the
+  failure penalty (``episode.failure_penalty`` per remaining step);
+- ``rms_cross_track_m`` / ``rms_vertical_m``: RMS of the *true* path-frame errors y1, z1
+  (``BatchEnv.extra``) over the steps the episode lasted;
+- ``rms_spacing_m``: RMS over time of max_ij |γ_i − γ_j|;
+- ``energy_J``: mechanical control work per vehicle and episode;
+- ``saturation_frac``: fraction of (vehicle, step) samples with a saturated actuator;
+- ``failure_rate``: fraction of episodes that terminated by a failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "run_episodes",
+    "load_agent",
+    "load_tuned_gains",
+    "analytic_cost",
+    "add_parser",
+    "METRIC_KEYS",
+]
+
+STEP_SALT = 0x5EED
+METRIC_KEYS = (
+    "mean_cost",
+    "std_cost",
+    "rms_cross_track_m",
+    "rms_vertical_m",
+    "rms_spacing_m",
+    "energy_J",
+    "saturation_frac",
+    "failure_rate",
+)
+
+PolicyFn = Callable[[np.ndarray], np.ndarray]
+
+
+def run_episodes(
+    scenario,
+    seeds: Sequence[int],
+    policy: PolicyFn | None = None,
+    mode: str = "residual",
+    alpha: float = 1.0,
+    gains: np.ndarray | None = None,
+    overrides: dict | None = None,
+    traces: bool = False,
+) -> dict[str, Any]:
+    """Run one episode per seed, as one batch; return the metrics dict (module doc).
+
+    ``policy(obs (B·N, 29) float32) -> actions (B·N, 3)``; None = zero residual (the
+    analytic law, with ``gains`` if given).  With ``traces`` the result also holds
+    ``trace_t``, ``trace_cross_track`` and ``trace_vertical`` (mean |y1|, |z1| over live
+    episodes and vehicles at each step).
+    """
+    from uuv_marl.envs.batch import BatchEnv
+
+    seeds = [int(s) for s in seeds]
+    B = len(seeds)
+    if B == 0:
+        raise ValueError("run_episodes: no seeds")
+    env = BatchEnv(
+        scenario,
+        batch_size=B,
+        mode=mode if policy is not None else "reference",
+        alpha=alpha,
+        gains=gains,
+        **(overrides or {}),
+    )
+    N, T = env.N, env.n_steps
+    for b, s in enumerate(seeds):
+        env.reset(np.random.default_rng(s), envs=[b])
+    step_rng = np.random.default_rng([*seeds, STEP_SALT])
+    alive = np.ones(B, dtype=bool)
+    failed = np.zeros(B, dtype=bool)
+    cost = np.zeros(B)
+    n = np.zeros(B)
+    sq_y = np.zeros(B)
+    sq_z = np.zeros(B)
+    sq_sp = np.zeros(B)
+    energy = np.zeros(B)
+    sat = np.zeros(B)
+    causes: list[str] = [""] * B
+    tr_y = np.full(T, np.nan) if traces else None
+    tr_z = np.full(T, np.nan) if traces else None
+    for t in range(T):
+        if policy is None:
+            act = None
+        else:
+            obs = env.obs.reshape(B * N, -1).astype(np.float32)
+            act = np.asarray(policy(obs), dtype=np.float64).reshape(B, N, 3)
+        _, reward, term, trunc, _ = env.step(step_rng, act)
+        a = alive
+        cost[a] -= reward[a].mean(axis=1)
+        y1 = env.extra[:, :, 3]
+        z1 = env.extra[:, :, 4]
+        sq_y[a] += (y1[a] ** 2).mean(axis=1)
+        sq_z[a] += (z1[a] ** 2).mean(axis=1)
+        g = env.sim.gamma
+        sp = g.max(axis=1) - g.min(axis=1)
+        sq_sp[a] += sp[a] ** 2
+        energy[a] += env.extra[a, :, 0].mean(axis=1)
+        sat[a] += env.extra[a, :, 1].mean(axis=1)
+        n[a] += 1
+        if traces:
+            tr_y[t] = np.abs(y1[a]).mean()
+            tr_z[t] = np.abs(z1[a]).mean()
+        newly = a & term
+        for b in np.flatnonzero(newly):
+            causes[b] = ",".join(sorted({c for c in env.failure_names(b) if c}))
+        failed |= newly
+        alive = a & ~(term | trunc)
+        if not alive.any():
+            break
+    n = np.maximum(n, 1)
+    rms_y = np.sqrt(sq_y / n)
+    rms_z = np.sqrt(sq_z / n)
+    out: dict[str, Any] = {
+        "mean_cost": float(cost.mean()),
+        "std_cost": float(cost.std()),
+        "rms_cross_track_m": float(rms_y.mean()),
+        "rms_vertical_m": float(rms_z.mean()),
+        "rms_spacing_m": float(np.sqrt(sq_sp / n).mean()),
+        "energy_J": float(energy.mean()),
+        "saturation_frac": float((sat / n).mean()),
+        "failure_rate": float(failed.mean()),
+        "costs": cost.tolist(),
+        "rms_cross_track_per_seed": rms_y.tolist(),
+        "rms_vertical_per_seed": rms_z.tolist(),
+        "failed": failed.tolist(),
+        "failure_causes": causes,
+        "steps": n.astype(int).tolist(),
+    }
+    if traces:
+        out["trace_t"] = (np.arange(1, T + 1) * env.scenario.dt).tolist()
+        out["trace_cross_track"] = tr_y.tolist()
+        out["trace_vertical"] = tr_z.tolist()
+    return out
+
+
+def analytic_cost(scenario, seeds, gains=None, overrides=None) -> dict[str, Any]:
+    """Metrics of the analytic law (paper gains, or ``gains``) on ``seeds``."""
+    return run_episodes(scenario, seeds, None, gains=gains, overrides=overrides)
+
+
+# ---------------------------------------------------------------------------------------
+# agents
+# ---------------------------------------------------------------------------------------
+def _algo_class(name: str):
+    from stable_baselines3 import PPO, SAC
+
+    algos = {"ppo": PPO, "sac": SAC}
+    if name not in algos:
+        raise ValueError(f"algo: unknown {name!r}; allowed: {sorted(algos)}")
+    return algos[name]
+
+
+def load_agent(path: str) -> tuple[PolicyFn, dict]:
+    """Load an agent directory (or model zip) → (deterministic policy fn, its config).
+
+    The directory holds ``best_model.zip`` or ``model.zip``, ``vecnormalize.pkl`` (optional;
+    used in eval mode) and ``config.json`` (algo, alpha, mode)."""
+    import pickle
+
+    if os.path.isdir(path):
+        d = path
+        zips = [os.path.join(d, f) for f in ("best_model.zip", "model.zip")]
+        zips = [z for z in zips if os.path.exists(z)]
+        if not zips:
+            raise FileNotFoundError(f"no best_model.zip or model.zip in {d}")
+        zpath = zips[0]
+    else:
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"agent not found: {path}")
+        zpath, d = path, os.path.dirname(path)
+    cfg: dict = {}
+    if os.path.exists(os.path.join(d, "config.json")):
+        with open(os.path.join(d, "config.json")) as f:
+            cfg = json.load(f)
+    algo = cfg.get("algo") or ("sac" if "sac" in os.path.basename(d).lower() else "ppo")
+    model = _algo_class(algo).load(zpath, device="cpu")
+    vn = None
+    base = os.path.splitext(zpath)[0]
+    for cand in (base + "_vecnormalize.pkl", os.path.join(d, "vecnormalize.pkl")):
+        if os.path.exists(cand):
+            with open(cand, "rb") as f:
+                vn = pickle.load(f)
+            vn.training = False
+            vn.norm_reward = False
+            break
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        o = vn.normalize_obs(obs) if vn is not None else obs
+        a, _ = model.predict(o, deterministic=True)
+        return a
+
+    info = {
+        "algo": algo,
+        "alpha": float(cfg.get("alpha", 1.0)),
+        "mode": cfg.get("mode", "residual"),
+        "model": zpath,
+        "vecnormalize": vn is not None,
+    }
+    return policy, info
+
+
+def load_tuned_gains(scenario, path: str) -> np.ndarray:
+    """Packed gains G for ``scenario`` from a ``uuv-marl tune`` JSON file."""
+    from uuv_marl.rl.tune import gains_from_json
+
+    with open(path) as f:
+        data = json.load(f)
+    return gains_from_json(scenario, data)
+
+
+# ---------------------------------------------------------------------------------------
+# report
+# ---------------------------------------------------------------------------------------
+def format_table(policies: dict[str, dict]) -> str:
+    cols = (
+        ("policy", None, "{}"),
+        ("cost", "mean_cost", None),
+        ("rms y1 [m]", "rms_cross_track_m", "{:.3f}"),
+        ("rms z1 [m]", "rms_vertical_m", "{:.3f}"),
+        ("rms spacing [m]", "rms_spacing_m", "{:.3f}"),
+        ("energy [J]", "energy_J", "{:.3g}"),
+        ("saturated", "saturation_frac", "{:.3f}"),
+        ("failures", "failure_rate", "{:.2f}"),
+    )
+    rows = [[c[0] for c in cols]]
+    for name, m in policies.items():
+        row = [name]
+        for _, key, fmt in cols[1:]:
+            if key == "mean_cost":
+                row.append(f"{m['mean_cost']:.4g} ± {m['std_cost']:.3g}")
+            else:
+                row.append(fmt.format(m[key]))
+        rows.append(row)
+    w = [max(len(r[j]) for r in rows) for j in range(len(cols))]
+    lines = [
+        "  ".join(c.rjust(w[j]) if j else c.ljust(w[j]) for j, c in enumerate(r)) for r in rows
+    ]
+    lines.insert(1, "-" * len(lines[0]))
+    return "\n".join(lines)
+
+
+def write_plots(policies: dict[str, dict], out_prefix: str, title: str) -> list[str]:
+    """Error traces and cost distributions (matplotlib Agg); returns the files written."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    written = []
+    fig = Figure(figsize=(9, 6))
+    FigureCanvasAgg(fig)
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    for name, m in policies.items():
+        if "trace_t" not in m:
+            continue
+        t = np.asarray(m["trace_t"])
+        ax1.plot(t, np.asarray(m["trace_cross_track"], dtype=float), label=name, lw=1)
+        ax2.plot(t, np.asarray(m["trace_vertical"], dtype=float), label=name, lw=1)
+    ax1.set_ylabel("mean |y1| [m]")
+    ax2.set_ylabel("mean |z1| [m]")
+    ax2.set_xlabel("t [s]")
+    for ax in (ax1, ax2):
+        ax.set_yscale("log")
+        ax.grid(True, alpha=0.3)
+    ax1.legend()
+    ax1.set_title(f"{title}: true path errors (mean over live episodes and vehicles)")
+    fig.tight_layout()
+    p = out_prefix + "_error_traces.png"
+    fig.savefig(p, dpi=110)
+    written.append(p)
+
+    fig = Figure(figsize=(7, 4.5))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    names = list(policies)
+    data = [np.asarray(policies[k]["costs"]) for k in names]
+    ax.boxplot(data, showmeans=True)
+    ax.set_xticks(range(1, len(names) + 1), names)
+    for j, d in enumerate(data, start=1):
+        ax.scatter(np.full(len(d), j) + np.linspace(-0.12, 0.12, len(d)), d, s=8, alpha=0.6)
+    ax.set_yscale("log")
+    ax.set_ylabel("episode cost (log)")
+    ax.set_title(f"{title}: episode cost per policy")
+    ax.grid(True, alpha=0.3, axis="y")
+    fig.tight_layout()
+    p = out_prefix + "_costs.png"
+    fig.savefig(p, dpi=110)
+    written.append(p)
+    return written
+
+
+# ---------------------------------------------------------------------------------------
+# CLI
+# ---------------------------------------------------------------------------------------
+_EPILOG = """\
+examples:
+  uuv-marl evaluate --agent agents/paper_disturbed_ppo --scenario paper_disturbed_v0 \\
+      --episodes 20 --seed0 1000 --json agents/paper_disturbed_ppo/eval_paper_disturbed_v0.json
+  uuv-marl evaluate --scenario paper_v0 --episodes 5 --json /tmp/analytic.json   # analytic only
+"""
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "evaluate",
+        help="compare the analytic law, its tuned variant and RL agents on the same seeds",
+        description=(
+            "Run the paper-gain analytic law, analytic_tuned (if agents/tuned/<scenario>.json "
+            "or --tuned exists), the residual agent and optionally a direct agent on the same "
+            "seeds seed0 … seed0+episodes−1; print a table, write JSON and plots."
+        ),
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--agent", metavar="DIR", default=None, help="residual agent directory")
+    p.add_argument("--scenario", default="paper_disturbed_v0", metavar="NAME")
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--seed0", type=int, default=1000)
+    p.add_argument("--json", metavar="OUT", default=None, help="output JSON path")
+    p.add_argument("--direct-agent", metavar="PATH", default=None, help="direct-mode agent")
+    p.add_argument("--tuned", metavar="FILE", default=None, help="tuned gains JSON")
+    p.add_argument("--duration", type=float, default=None, help="override duration, s")
+    p.add_argument("--no-plots", action="store_true")
+    p.set_defaults(handler=_run)
+    return p
+
+
+def _run(args: argparse.Namespace) -> int:
+    from uuv_marl.cli import CLIError
+    from uuv_marl.scenario import load_scenario
+
+    if args.episodes < 1:
+        raise CLIError(f"--episodes must be >= 1, got {args.episodes}")
+    sc = load_scenario(args.scenario)
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise CLIError(f"--duration must be > 0, got {args.duration:g}")
+        sc = sc.replace(**{"sim.duration": float(args.duration)})
+    seeds = list(range(args.seed0, args.seed0 + args.episodes))
+    tuned_path = args.tuned or os.path.join("agents", "tuned", f"{sc.name}.json")
+    if args.tuned and not os.path.exists(args.tuned):
+        raise CLIError(f"--tuned: file not found: {args.tuned}")
+    policies: dict[str, dict] = {}
+    meta: dict[str, Any] = {}
+    t0 = time.time()
+    print(f"{sc.name}: {len(seeds)} episodes, seeds {seeds[0]}…{seeds[-1]}", file=sys.stderr)
+    policies["analytic"] = run_episodes(sc, seeds, None, traces=True)
+    if os.path.exists(tuned_path):
+        g = load_tuned_gains(sc, tuned_path)
+        policies["analytic_tuned"] = run_episodes(sc, seeds, None, gains=g, traces=True)
+        meta["tuned_file"] = tuned_path
+    for name, path, mode in (
+        ("residual", args.agent, "residual"),
+        ("direct", args.direct_agent, "direct"),
+    ):
+        if path is None:
+            continue
+        if not os.path.exists(path):
+            raise CLIError(f"agent not found: {path}")
+        fn, info = load_agent(path)
+        m = info["mode"] if name == "residual" else mode
+        policies[name] = run_episodes(sc, seeds, fn, mode=m, alpha=info["alpha"], traces=True)
+        meta[f"{name}_agent"] = {k: v for k, v in info.items()}
+    print(format_table(policies))
+    result = {
+        "scenario": sc.name,
+        "duration_s": sc.duration,
+        "seeds": seeds,
+        "episodes": len(seeds),
+        "cost_definition": "negative per-vehicle return incl. failure penalty, mean over vehicles",
+        "wall_time_s": time.time() - t0,
+        **meta,
+        "policies": {
+            k: {kk: vv for kk, vv in v.items() if not kk.startswith("trace_")}
+            for k, v in policies.items()
+        },
+    }
+    base = policies["analytic"]["mean_cost"]
+    for v in result["policies"].values():
+        v["cost_vs_analytic"] = v["mean_cost"] / base - 1.0 if base else None
+    if "analytic_tuned" in policies:
+        bt = policies["analytic_tuned"]["mean_cost"]
+        for v in result["policies"].values():
+            v["cost_vs_analytic_tuned"] = v["mean_cost"] / bt - 1.0 if bt else None
+    if args.json:
+        d = os.path.dirname(os.path.abspath(args.json))
+        os.makedirs(d, exist_ok=True)
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=1)
+        print(f"wrote {args.json}")
+        if not args.no_plots:
+            prefix = os.path.splitext(args.json)[0]
+            for p in write_plots(policies, prefix, sc.name):
+                print(f"wrote {p}")
+    return 0

@@ -1,0 +1,540 @@
+"""``uuv-marl train``: train a residual (or direct) agent with SB3 PPO or SAC.
+
+One policy is shared by all vehicles: the batched env exposes B environments × N vehicles
+as B·N SB3 sub-environments (:class:`~uuv_marl.rl.vec_env.UUVVecEnv`).  Observations and
+rewards are normalised with ``VecNormalize``; the statistics are saved beside every model
+(``vecnormalize.pkl``, ``best_model_vecnormalize.pkl``, checkpoint ``*_vecnormalize_*``).
+
+Hyperparameters come from ``agents/hyperparams/<algo>.yml`` in the rl-zoo style: a
+``default:`` block updated by the block named after the scenario.  Project keys (not
+passed to SB3): ``n_timesteps``, ``n_envs``, ``policy``, ``alpha``, ``mode``,
+``normalize`` (bool or VecNormalize kwargs), ``critic_warmup_steps``, ``eval_freq``,
+``eval_episodes``, ``eval_seed0``, ``checkpoint_freq``.  ``learning_rate`` and
+``clip_range`` accept rl-zoo ``lin_<x>`` strings (linear decay from x to 0).
+
+Model selection: every ``eval_freq`` steps the deterministic policy runs one batched
+episode per held-out seed (``eval_seed0`` …, default 10 000 …, disjoint from the training
+stream, the ``tune`` seeds 0… and the ``evaluate`` seeds 1000…); ``eval/mean_cost`` is
+logged beside ``eval/analytic_cost`` (the paper-gain law on the same seeds, computed once)
+and the best model by eval cost is kept as ``best_model.zip``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shlex
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+__all__ = ["add_parser", "load_hyperparams", "linear_schedule", "train"]
+
+PROJECT_KEYS = (
+    "n_timesteps",
+    "n_envs",
+    "policy",
+    "alpha",
+    "mode",
+    "normalize",
+    "critic_warmup_steps",
+    "eval_freq",
+    "eval_episodes",
+    "eval_seed0",
+    "checkpoint_freq",
+    "zero_init",
+)
+DEFAULT_HP_DIR = os.path.join("agents", "hyperparams")
+
+
+def linear_schedule(initial: float):
+    """rl-zoo ``lin_<x>``: value decays linearly from ``initial`` to 0 over training."""
+    initial = float(initial)
+
+    def schedule(progress_remaining: float) -> float:
+        return progress_remaining * initial
+
+    schedule.initial = initial  # type: ignore[attr-defined]
+    return schedule
+
+
+def _parse_schedule(v):
+    if isinstance(v, str) and v.startswith("lin_"):
+        return linear_schedule(float(v[4:]))
+    if isinstance(v, str):
+        return float(v)
+    return v
+
+
+def load_hyperparams(path: str, scenario: str) -> dict[str, Any]:
+    """``default:`` block updated by the ``scenario`` block of an rl-zoo style YAML file."""
+    import yaml
+
+    with open(path) as f:
+        data = yaml.safe_load(f) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping of scenario blocks")
+    hp = dict(data.get("default") or {})
+    block = data.get(scenario) or {}
+    for k, v in block.items():
+        if isinstance(v, dict) and isinstance(hp.get(k), dict):
+            hp[k] = {**hp[k], **v}
+        else:
+            hp[k] = v
+    return hp
+
+
+def _vecnormalize_for(ckpt: str) -> str | None:
+    """The VecNormalize file saved beside a model zip by this module or CheckpointCallback."""
+    d, base = os.path.split(os.path.splitext(ckpt)[0])
+    cands = [os.path.join(d, base + "_vecnormalize.pkl")]
+    if base.endswith("_steps") and "_" in base:
+        prefix, _, rest = base.rpartition("_")  # rl_model_1000_steps -> rl_model_1000, steps
+        prefix, _, steps = prefix.rpartition("_")
+        cands.append(os.path.join(d, f"{prefix}_vecnormalize_{steps}_steps.pkl"))
+    cands.append(os.path.join(d, "vecnormalize.pkl"))
+    for c in cands:
+        if os.path.exists(c):
+            return c
+    return None
+
+
+def _versions() -> dict[str, str]:
+    import stable_baselines3
+    import torch
+
+    return {
+        "python": platform.python_version(),
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "numpy": np.__version__,
+        "torch_threads": str(torch.get_num_threads()),
+        "cpu_count": str(os.cpu_count()),
+    }
+
+
+def _jsonable(v):
+    if callable(v):
+        return f"lin_{v.initial}" if hasattr(v, "initial") else repr(v)
+    if isinstance(v, dict):
+        return {k: _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, type):
+        return v.__name__
+    return v
+
+
+# ---------------------------------------------------------------------------------------
+# callbacks
+# ---------------------------------------------------------------------------------------
+def _callbacks():
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class EpisodeTermsCallback(BaseCallback):
+        """Log the mean per-vehicle episode cost terms (``rollout/cost_<term>``)."""
+
+        def __init__(self):
+            super().__init__()
+            self._acc: dict[str, list[float]] = {}
+
+        def _on_step(self) -> bool:
+            dones = self.locals.get("dones")
+            if dones is None or not np.any(dones):
+                return True
+            infos = self.locals["infos"]
+            n_fail = 0
+            n = 0
+            for k in np.flatnonzero(dones):
+                info = infos[k]
+                terms = info.get("episode_cost_terms")
+                if terms is None:
+                    continue
+                n += 1
+                n_fail += bool(info.get("failure"))
+                for name, v in terms.items():
+                    self._acc.setdefault(name, []).append(v)
+            if n:
+                self._acc.setdefault("_fail", []).append(n_fail / n)
+            return True
+
+        def _on_rollout_end(self) -> None:
+            for name, vals in self._acc.items():
+                key = "rollout/vehicle_failure_frac" if name == "_fail" else f"rollout/cost_{name}"
+                self.logger.record(key, float(np.mean(vals)))
+            self._acc = {}
+
+    class CostEvalCallback(BaseCallback):
+        """Held-out evaluation by episode cost; keeps the best model (SB3 EvalCallback's role).
+
+        Runs :func:`uuv_marl.rl.evaluate.run_episodes` (one batched episode per held-out
+        seed) with the training VecNormalize statistics in eval mode.
+        """
+
+        def __init__(self, scenario, seeds, eval_freq, out, mode, alpha, overrides, verbose=1):
+            super().__init__(verbose)
+            self.scenario = scenario
+            self.seeds = list(seeds)
+            self.eval_freq = int(eval_freq)
+            self.out = out
+            self.mode = mode
+            self.alpha = alpha
+            self.overrides = overrides
+            self.best_cost = np.inf
+            self.best_step = None
+            self.analytic = None
+            self.history: list[dict] = []
+            self._last = -np.inf
+
+        def _on_training_start(self) -> None:
+            from uuv_marl.rl.evaluate import run_episodes
+
+            if self.analytic is None:
+                self.analytic = run_episodes(
+                    self.scenario, self.seeds, None, overrides=self.overrides
+                )
+                if self.verbose:
+                    print(
+                        f"eval seeds {self.seeds[0]}…{self.seeds[-1]}: analytic cost "
+                        f"{self.analytic['mean_cost']:.4g} (failure rate "
+                        f"{self.analytic['failure_rate']:.2f})",
+                        file=sys.stderr,
+                    )
+            self._last = self.num_timesteps
+
+        def evaluate(self) -> dict:
+            from uuv_marl.rl.evaluate import run_episodes
+
+            model = self.model
+            vn = model.get_vec_normalize_env()
+
+            def policy(obs):
+                o = vn.normalize_obs(obs) if vn is not None else obs
+                return model.predict(o, deterministic=True)[0]
+
+            m = run_episodes(
+                self.scenario,
+                self.seeds,
+                policy,
+                mode=self.mode,
+                alpha=self.alpha,
+                overrides=self.overrides,
+            )
+            a = self.analytic
+            rec = {
+                "timesteps": int(self.num_timesteps),
+                "mean_cost": m["mean_cost"],
+                "failure_rate": m["failure_rate"],
+                "rms_cross_track_m": m["rms_cross_track_m"],
+                "rms_vertical_m": m["rms_vertical_m"],
+                "analytic_cost": a["mean_cost"],
+            }
+            self.history.append(rec)
+            L = self.logger
+            L.record("eval/mean_cost", m["mean_cost"])
+            L.record("eval/analytic_cost", a["mean_cost"])
+            L.record("eval/cost_ratio_vs_analytic", m["mean_cost"] / a["mean_cost"])
+            L.record("eval/failure_rate", m["failure_rate"])
+            L.record("eval/rms_cross_track_m", m["rms_cross_track_m"])
+            L.record("eval/rms_vertical_m", m["rms_vertical_m"])
+            L.record("eval/analytic_failure_rate", a["failure_rate"])
+            if hasattr(model.policy, "log_std"):
+                L.record("train/log_std_mean", float(model.policy.log_std.detach().mean()))
+            new_best = m["mean_cost"] < self.best_cost
+            if new_best:
+                self.best_cost = m["mean_cost"]
+                self.best_step = int(self.num_timesteps)
+                model.save(os.path.join(self.out, "best_model.zip"))
+                if vn is not None:
+                    vn.save(os.path.join(self.out, "best_model_vecnormalize.pkl"))
+            with open(os.path.join(self.out, "evaluations.json"), "w") as f:
+                json.dump({"analytic": _summary(a), "history": self.history}, f, indent=1)
+            if self.verbose:
+                print(
+                    f"[eval {self.num_timesteps}] cost {m['mean_cost']:.4g} "
+                    f"(analytic {a['mean_cost']:.4g}, ratio {m['mean_cost'] / a['mean_cost']:.3f})"
+                    f" failures {m['failure_rate']:.2f}" + ("  *best*" if new_best else ""),
+                    file=sys.stderr,
+                )
+            return m
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.num_timesteps - self._last >= self.eval_freq:
+                self._last = self.num_timesteps
+                self.evaluate()
+            return True
+
+        def _on_training_end(self) -> None:
+            if not self.history or self.history[-1]["timesteps"] != self.num_timesteps:
+                self.evaluate()
+
+    return EpisodeTermsCallback, CostEvalCallback
+
+
+def _summary(m: dict) -> dict:
+    from uuv_marl.rl.evaluate import METRIC_KEYS
+
+    return {k: m[k] for k in METRIC_KEYS}
+
+
+# ---------------------------------------------------------------------------------------
+# training
+# ---------------------------------------------------------------------------------------
+def train(
+    scenario: str = "paper_disturbed_v0",
+    algo: str = "ppo",
+    out: str = "agents/run",
+    timesteps: int | None = None,
+    n_envs: int | None = None,
+    seed: int = 0,
+    resume: str | None = None,
+    alpha: float | None = None,
+    hyperparams: str | None = None,
+    mode: str | None = None,
+    overrides: dict | None = None,
+    progress: bool = True,
+    command: str | None = None,
+    verbose: int = 0,
+) -> dict[str, Any]:
+    """Train and save an agent in ``out``; returns the ``config.json`` dict."""
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from uuv_marl.rl.policies import CriticWarmupCallback, build_policy_kwargs, zero_init_residual
+    from uuv_marl.rl.vec_env import UUVVecEnv
+    from uuv_marl.scenario import load_scenario
+
+    algos = {"ppo": PPO, "sac": SAC}
+    if algo not in algos:
+        raise ValueError(f"algo: unknown {algo!r}; allowed: {sorted(algos)}")
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    hp_path = hyperparams or os.path.join(DEFAULT_HP_DIR, f"{algo}.yml")
+    if not os.path.exists(hp_path):
+        raise FileNotFoundError(f"hyperparameter file not found: {hp_path}")
+    hp = load_hyperparams(hp_path, sc.name)
+    hp_used = dict(hp)
+    n_timesteps = int(timesteps if timesteps is not None else hp.get("n_timesteps", 1_000_000))
+    B = int(n_envs if n_envs is not None else hp.get("n_envs", 16))
+    alpha = float(alpha if alpha is not None else hp.get("alpha", 1.0))
+    mode = mode or hp.get("mode", "residual")
+    normalize = hp.get("normalize", True)
+    warmup = int(hp.get("critic_warmup_steps", 0))
+    eval_freq = int(hp.get("eval_freq", 250_000))
+    eval_episodes = int(hp.get("eval_episodes", 8))
+    eval_seed0 = int(hp.get("eval_seed0", 10_000))
+    ckpt_freq = int(hp.get("checkpoint_freq", 500_000))
+    zero_init = bool(hp.get("zero_init", True))
+    policy_name = hp.get("policy", "MlpPolicy")
+    kwargs = {k: v for k, v in hp.items() if k not in PROJECT_KEYS}
+    for k in ("learning_rate", "clip_range"):
+        if k in kwargs:
+            kwargs[k] = _parse_schedule(kwargs[k])
+    kwargs["policy_kwargs"] = build_policy_kwargs(kwargs.get("policy_kwargs"))
+    hp_used.update(
+        n_timesteps=n_timesteps, n_envs=B, alpha=alpha, mode=mode, critic_warmup_steps=warmup
+    )
+    os.makedirs(out, exist_ok=True)
+    torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)))
+
+    venv = UUVVecEnv(sc, n_envs=B, mode=mode, alpha=alpha, seed=seed, overrides=overrides)
+    venv.seed(seed)
+    env = VecMonitor(venv)
+    Algo = algos[algo]
+    tb = os.path.join(out, "tb")
+    if resume:
+        if not os.path.exists(resume):
+            raise FileNotFoundError(f"--resume: checkpoint not found: {resume}")
+        vn_path = _vecnormalize_for(resume)
+        if normalize and vn_path:
+            env = VecNormalize.load(vn_path, env)
+            env.training = True
+        elif normalize:
+            env = VecNormalize(env, **_vn_kwargs(normalize, kwargs))
+        model = Algo.load(resume, env=env, device="cpu", tensorboard_log=tb)
+        reset_num = False
+    else:
+        if normalize:
+            env = VecNormalize(env, **_vn_kwargs(normalize, kwargs))
+        model = Algo(policy_name, env, seed=seed, device="cpu", tensorboard_log=tb, **kwargs)
+        if zero_init:
+            zero_init_residual(model)
+        reset_num = True
+
+    EpisodeTerms, CostEval = _callbacks()
+    n_sub = venv.num_envs
+    eval_seeds = range(eval_seed0, eval_seed0 + eval_episodes)
+    ev = CostEval(sc, eval_seeds, eval_freq, out, mode, alpha, overrides=None, verbose=1)
+    cbs = [
+        EpisodeTerms(),
+        CheckpointCallback(
+            save_freq=max(ckpt_freq // n_sub, 1),
+            save_path=os.path.join(out, "checkpoints"),
+            name_prefix="rl_model",
+            save_vecnormalize=True,
+        ),
+        ev,
+    ]
+    if warmup > 0 and not resume:
+        cbs.append(CriticWarmupCallback(warmup, verbose=1))
+    t0 = time.time()
+    steps0 = model.num_timesteps
+    model.learn(
+        total_timesteps=n_timesteps,
+        callback=CallbackList(cbs),
+        progress_bar=progress,
+        reset_num_timesteps=reset_num,
+        tb_log_name=f"{algo}_{sc.name}",
+    )
+    wall = time.time() - t0
+    model.save(os.path.join(out, "model.zip"))
+    vn = model.get_vec_normalize_env()
+    if vn is not None:
+        vn.save(os.path.join(out, "vecnormalize.pkl"))
+    steps = model.num_timesteps - steps0
+    cfg = {
+        "command": command,
+        "scenario": sc.name,
+        "algo": algo,
+        "mode": mode,
+        "alpha": alpha,
+        "seed": seed,
+        "n_envs": B,
+        "n_vehicles": venv.N,
+        "sub_envs": n_sub,
+        "timesteps": int(model.num_timesteps),
+        "timesteps_this_run": int(steps),
+        "resumed_from": resume,
+        "wall_time_s": wall,
+        "timesteps_per_s": steps / wall if wall > 0 else None,
+        "hyperparams_file": hp_path,
+        "hyperparams": _jsonable(hp_used),
+        "versions": _versions(),
+        "eval": {
+            "seeds": list(eval_seeds),
+            "analytic_cost": ev.analytic["mean_cost"] if ev.analytic else None,
+            "best_cost": float(ev.best_cost),
+            "best_timesteps": ev.best_step,
+            "history": ev.history,
+        },
+        "shared_policy": "one policy shared by all vehicles (B*N sub-environments)",
+    }
+    with open(os.path.join(out, "config.json"), "w") as f:
+        json.dump(cfg, f, indent=1)
+    env.close()
+    return cfg
+
+
+def _vn_kwargs(normalize, algo_kwargs) -> dict:
+    kw = {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0, "clip_reward": 10.0}
+    if isinstance(normalize, dict):
+        kw.update(normalize)
+    kw.setdefault("gamma", float(algo_kwargs.get("gamma", 0.99)))
+    return kw
+
+
+# ---------------------------------------------------------------------------------------
+# CLI
+# ---------------------------------------------------------------------------------------
+_EPILOG = """\
+outputs (in --out): model.zip + vecnormalize.pkl (final), best_model.zip +
+best_model_vecnormalize.pkl (best by held-out eval cost), checkpoints/, tb/ (TensorBoard),
+evaluations.json, config.json.
+
+examples:
+  uuv-marl train --scenario paper_disturbed_v0 --algo ppo --timesteps 5000000 \\
+      --out agents/paper_disturbed_ppo --n-envs 16 --seed 0
+  uuv-marl train --scenario paper_disturbed_v0 --algo ppo --timesteps 2000000 \\
+      --out agents/more --resume agents/paper_disturbed_ppo/checkpoints/rl_model_1000000_steps.zip
+  tensorboard --logdir agents/paper_disturbed_ppo/tb
+"""
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "train",
+        help="train a residual RL agent (SB3 PPO/SAC, one policy shared by all vehicles)",
+        description=__doc__.split("\n\n")[0],
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--scenario", default="paper_disturbed_v0", metavar="NAME")
+    p.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
+    p.add_argument("--timesteps", type=int, default=None, help="total agent steps")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--n-envs", type=int, default=None, help="batched environments B")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--resume", metavar="CKPT", default=None, help="model zip to continue")
+    p.add_argument("--alpha", type=float, default=None, help="residual scale α")
+    p.add_argument("--mode", choices=("residual", "direct"), default=None)
+    p.add_argument("--hyperparams", metavar="FILE", default=None)
+    p.add_argument("--duration", type=float, default=None, help="override scenario duration, s")
+    p.add_argument("--eval-freq", type=int, default=None, help="override eval_freq")
+    p.add_argument("--eval-episodes", type=int, default=None, help="override eval_episodes")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(handler=_run)
+    return p
+
+
+def _run(args: argparse.Namespace) -> int:
+    from uuv_marl.cli import CLIError
+
+    if args.timesteps is not None and args.timesteps < 1:
+        raise CLIError(f"--timesteps must be >= 1, got {args.timesteps}")
+    if args.n_envs is not None and args.n_envs < 1:
+        raise CLIError(f"--n-envs must be >= 1, got {args.n_envs}")
+    scenario = args.scenario
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise CLIError(f"--duration must be > 0, got {args.duration:g}")
+        from uuv_marl.scenario import load_scenario
+
+        scenario = load_scenario(args.scenario).replace(**{"sim.duration": float(args.duration)})
+    hp_file = args.hyperparams
+    if args.eval_freq is not None or args.eval_episodes is not None:
+        hp_file = _hp_with(args, scenario)
+    cmd = "uuv-marl " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    cfg = train(
+        scenario=scenario,
+        algo=args.algo,
+        out=args.out,
+        timesteps=args.timesteps,
+        n_envs=args.n_envs,
+        seed=args.seed,
+        resume=args.resume,
+        alpha=args.alpha,
+        hyperparams=hp_file,
+        mode=args.mode,
+        progress=not args.no_progress,
+        command=cmd,
+    )
+    print(
+        f"trained {cfg['timesteps_this_run']} steps in {cfg['wall_time_s']:.0f} s "
+        f"({cfg['timesteps_per_s']:.0f} steps/s); best eval cost {cfg['eval']['best_cost']:.4g} "
+        f"vs analytic {cfg['eval']['analytic_cost']:.4g}; wrote {args.out}"
+    )
+    return 0
+
+
+def _hp_with(args, scenario) -> str:
+    """A temporary hyperparameter file with the CLI eval overrides applied."""
+    import tempfile
+
+    import yaml
+
+    name = scenario if isinstance(scenario, str) else scenario.name
+    src = args.hyperparams or os.path.join(DEFAULT_HP_DIR, f"{args.algo}.yml")
+    hp = load_hyperparams(src, name)
+    if args.eval_freq is not None:
+        hp["eval_freq"] = args.eval_freq
+    if args.eval_episodes is not None:
+        hp["eval_episodes"] = args.eval_episodes
+    fd, path = tempfile.mkstemp(suffix=".yml")
+    with os.fdopen(fd, "w") as f:
+        yaml.safe_dump({"default": hp}, f)
+    return path

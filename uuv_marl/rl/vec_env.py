@@ -1,0 +1,271 @@
+"""Stable-Baselines3 ``VecEnv`` over one :class:`~uuv_marl.envs.batch.BatchEnv`.
+
+Description
+    ``UUVVecEnv(scenario, n_envs=B)`` runs B copies of a scenario with N vehicles each
+    in a single batched simulator.  To SB3 they appear as ``B·N`` sub-environments, one
+    per vehicle, with index ``k = b·N + i`` (environment b, vehicle i).  All vehicles
+    share **one policy** (parameter sharing, decentralised execution: each vehicle acts
+    on its own local observation).
+
+Action Space
+    ``Box(-1, 1, (3,), float32)`` per vehicle: the residual ``a`` in
+    ``τ = clip(τ_ref + α a⊙τ_max)`` (``mode="residual"``), or the normalised control in
+    ``mode="direct"``; composed by :mod:`uuv_marl.residual` inside the simulator kernel.
+
+Observation Space
+    ``Box(-10, 10, (29,), float32)``: the table of :mod:`uuv_marl.envs.observation`.
+
+Rewards
+    Per vehicle, the negative weighted cost of :mod:`uuv_marl.envs.reward`; a failure
+    additionally costs ``episode.failure_penalty`` per remaining step.
+
+Episode End
+    A vehicle's episode ends with its environment's: if any vehicle of environment b
+    fails, all N sub-environments ``b·N … b·N+N−1`` are done (``TimeLimit.truncated``
+    False); at the scenario duration they are all truncated (``TimeLimit.truncated``
+    True).  Finished environments are reset automatically; ``infos[k]`` then holds
+    ``terminal_observation`` (the observation before the reset), ``TimeLimit.truncated``,
+    ``episode_cost_terms`` (dict of the vehicle's summed weighted reward terms, as
+    costs ≥ 0), ``failure`` (cause string, "" if none) and ``energy_J``.  Other steps get
+    empty info dicts.
+
+Seeding
+    ``seed(s)`` and ``set_options(o)`` take effect at the next ``reset()``; all randomness
+    comes from ``np.random.default_rng(seed)`` (never the global RNG).  Without a seed
+    the generator is seeded from OS entropy once, at construction.
+
+Arguments
+    ``scenario`` (name, path or Scenario), ``n_envs`` (B), ``mode``, ``alpha``,
+    ``controller``, ``gains`` (packed gain array for a tuned analytic law), ``seed``, and
+    dotted scenario ``overrides`` (e.g. ``{"sim.duration": 1.0}``).
+
+Version History
+    v0: initial version.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from uuv_marl.envs.batch import BatchEnv
+from uuv_marl.envs.reward import TERM_NAMES
+
+__all__ = ["UUVVecEnv", "make_vec_env"]
+
+#: Options accepted by :meth:`UUVVecEnv.set_options` (applied at the next reset).
+OPTION_KEYS = ("alpha",)
+
+
+class UUVVecEnv(VecEnv):
+    """B batched environments × N vehicles = B·N SB3 sub-environments (see module doc)."""
+
+    metadata = {"render_modes": ["rgb_array"]}
+
+    def __init__(
+        self,
+        scenario="paper_disturbed_v0",
+        n_envs: int = 8,
+        mode: str = "residual",
+        alpha: float = 1.0,
+        controller: str = "paper",
+        gains: np.ndarray | None = None,
+        seed: int | None = None,
+        overrides: dict | None = None,
+        render_mode: str | None = None,
+    ):
+        self.env = BatchEnv(
+            scenario,
+            batch_size=int(n_envs),
+            mode=mode,
+            alpha=alpha,
+            controller=controller,
+            gains=gains,
+            **(overrides or {}),
+        )
+        self.B, self.N = self.env.B, self.env.N
+        self.scenario = self.env.scenario
+        self.mode = mode
+        self.render_mode = render_mode
+        obs_space = gym.spaces.Box(
+            -self.env.obs_clip, self.env.obs_clip, (self.env.obs_dim,), np.float32
+        )
+        act_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+        super().__init__(self.B * self.N, obs_space, act_space)
+        self._rng = np.random.default_rng(seed)
+        self._pending_seed: int | None = None
+        self._pending_options: dict = {}
+        self._actions = np.zeros((self.B, self.N, 3))
+        self._ep_terms = np.zeros((self.B, self.N, len(TERM_NAMES)))
+        self._ep_energy = np.zeros((self.B, self.N))
+        self._obs = np.zeros((self.num_envs, self.env.obs_dim), dtype=np.float32)
+        self._rew = np.zeros(self.num_envs, dtype=np.float32)
+        self._dones = np.zeros(self.num_envs, dtype=bool)
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def rng(self) -> np.random.Generator:
+        """The generator used for resets and steps (replaced by ``seed()`` at reset)."""
+        return self._rng
+
+    def _flat_obs(self) -> np.ndarray:
+        np.copyto(self._obs, self.env.obs.reshape(self.num_envs, -1), casting="unsafe")
+        return self._obs
+
+    def _apply_options(self) -> None:
+        opts = self._pending_options
+        self._pending_options = {}
+        if "alpha" in opts:
+            self.env.sim.alpha = float(opts["alpha"])
+
+    # ------------------------------------------------------------------ VecEnv API
+    def reset(self) -> np.ndarray:
+        if self._pending_seed is not None:
+            self._rng = np.random.default_rng(self._pending_seed)
+            self._pending_seed = None
+        self._apply_options()
+        self.env.reset(self._rng)
+        self._ep_terms[...] = 0.0
+        self._ep_energy[...] = 0.0
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._flat_obs().copy()
+
+    def seed(self, seed: int | None = None) -> Sequence[None | int]:
+        """Seed the generator used from the next ``reset()`` on (``default_rng(seed)``)."""
+        if seed is None:
+            seed = int(np.random.SeedSequence().generate_state(1)[0])
+        self._pending_seed = int(seed)
+        return [int(seed)] * self.num_envs
+
+    def set_options(self, options: list[dict] | dict | None = None) -> None:
+        """Options applied at the next reset; supported keys: ``alpha``."""
+        if options is None:
+            return
+        if isinstance(options, (list, tuple)):
+            merged: dict = {}
+            for o in options:
+                merged.update(o or {})
+            options = merged
+        bad = sorted(set(options) - set(OPTION_KEYS))
+        if bad:
+            raise ValueError(f"set_options: unknown option(s) {bad}; allowed: {list(OPTION_KEYS)}")
+        self._pending_options.update(options)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        np.copyto(self._actions, np.asarray(actions).reshape(self.B, self.N, 3), casting="unsafe")
+
+    def step_wait(self):
+        env = self.env
+        _, reward, terminated, truncated, _ = env.step(self._rng, self._actions)
+        self._ep_terms -= env.terms
+        self._ep_energy += env.extra[:, :, 0]
+        np.copyto(self._rew, reward.reshape(-1), casting="unsafe")
+        done_b = terminated | truncated
+        obs = self._flat_obs()
+        infos: list[dict] = [{} for _ in range(self.num_envs)]
+        if done_b.any():
+            self._dones.reshape(self.B, self.N)[...] = done_b[:, None]
+            for b in np.flatnonzero(done_b):
+                trunc = bool(truncated[b] and not terminated[b])
+                causes = env.failure_names(b)
+                for i in range(self.N):
+                    k = b * self.N + i
+                    infos[k] = {
+                        "terminal_observation": obs[k].copy(),
+                        "TimeLimit.truncated": trunc,
+                        "episode_cost_terms": dict(
+                            zip(TERM_NAMES, self._ep_terms[b, i].tolist(), strict=True)
+                        ),
+                        "energy_J": float(self._ep_energy[b, i]),
+                        "failure": causes[i],
+                    }
+            self._ep_terms[done_b] = 0.0
+            self._ep_energy[done_b] = 0.0
+            env.reset(self._rng, done_b)
+            obs = self._flat_obs()
+        else:
+            self._dones[...] = False
+        return obs.copy(), self._rew.copy(), self._dones.copy(), infos
+
+    def close(self) -> None:
+        pass
+
+    # ------------------------------------------------------------------ attributes
+    def _target(self, name: str):
+        if hasattr(self, name) and name not in ("env",):
+            return self
+        if hasattr(self.env, name):
+            return self.env
+        raise AttributeError(f"{type(self).__name__} has no attribute {name!r}")
+
+    def _n(self, indices) -> int:
+        return len(self._get_indices(indices))
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        """The attribute of this VecEnv (or its BatchEnv), once per requested index."""
+        value = getattr(self._target(attr_name), attr_name)
+        return [value] * self._n(indices)
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        """Set an attribute on this VecEnv (if it has it) or else on the BatchEnv.
+
+        All sub-environments share one simulator, so ``indices`` must be all of them."""
+        if self._n(indices) != self.num_envs:
+            raise ValueError("set_attr: sub-environments share one simulator; use all indices")
+        try:
+            target = self._target(attr_name)
+        except AttributeError:
+            target = self.env
+        setattr(target, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list:
+        """Call a method once and return its result per requested index.
+
+        ``get_wrapper_attr(name)`` returns the attribute like :meth:`get_attr`; other names
+        are looked up on this VecEnv, then on the BatchEnv."""
+        n = self._n(indices)
+        if method_name == "get_wrapper_attr":
+            return self.get_attr(method_args[0], indices)
+        fn = getattr(self._target(method_name), method_name)
+        result = fn(*method_args, **method_kwargs)
+        return [result] * n
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False] * self._n(indices)
+
+    def _get_indices(self, indices) -> Iterable[int]:
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return list(indices)
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        img = self.render()
+        return [img] * self.num_envs
+
+    def render(self, mode: str | None = None):
+        """Delegate to ``uuv_marl.envs.viewer`` when it exists; else return None."""
+        try:
+            from uuv_marl.envs import viewer  # type: ignore[attr-defined]
+        except ImportError:
+            return None
+        fn = getattr(viewer, "render", None)
+        if fn is None:
+            return None
+        try:
+            return fn(self.env, mode=mode or self.render_mode or "rgb_array")
+        except TypeError:
+            return fn(self.env)
+
+
+def make_vec_env(scenario, n_envs: int = 8, seed: int | None = None, **kwargs) -> UUVVecEnv:
+    """Convenience constructor: ``UUVVecEnv(...)`` seeded for its first reset."""
+    venv = UUVVecEnv(scenario, n_envs=n_envs, seed=seed, **kwargs)
+    if seed is not None:
+        venv.seed(seed)
+    return venv
