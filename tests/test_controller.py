@@ -60,7 +60,7 @@ def _vehicles(run: Run, key: str) -> list:
 
 # --------------------------------------------------------------------------------- T1
 def test_t1_every_vehicle_converges_within_60s(either):
-    # measured: clean max 38.40 s (UUVs 38.40/..), noisy max 38.45 s
+    # measured: clean 37.9/21.5/38.4/24.6/18.85 s, noisy 38.45/21.5/33.85/24.6/19.3 s
     t = _vehicles(either, "t_converge_s")
     assert all(x is not None and x <= 60.0 for x in t), t
 
@@ -77,7 +77,7 @@ def test_t2_clean_steady_state_errors_below_1mm(clean):
 
 # --------------------------------------------------------------------------------- T3
 def test_t3_coordination(clean):
-    # measured: < 0.5 m from 23.4 s on; peak 28.42 m; max after 100 s 4.6e-8 m
+    # measured: < 0.5 m from 23.4 s on; peak 28.42 m; max after 100 s 1.4e-7 m
     c = clean.metrics["coordination"]
     assert c["t_converge_0p5_s"] is not None and c["t_converge_0p5_s"] <= 30.0
     assert c["max_spacing_error_after100_m"] < 1e-3
@@ -87,7 +87,7 @@ def test_t3_coordination(clean):
 
 # --------------------------------------------------------------------------------- T4
 def test_t4_steady_speed_and_rates(clean):
-    # measured: |v̄ − 3| ≤ 6.0e-7 m/s, |q|, |r| ≤ ~1e-3 rad/s (t ≥ 100 s)
+    # measured: |v̄ − 3| ≤ 6.0e-7 m/s, |q| ≤ 1.5e-4 rad/s, |r| ≤ 2.2e-3 rad/s (t ≥ 100 s)
     tr = clean.traj
     late = tr.t >= 100.0
     speed = np.linalg.norm(tr.nu[late, :, :3], axis=-1)
@@ -111,7 +111,7 @@ def test_t5_steady_controls(clean):
 # --------------------------------------------------------------------------------- T6
 def test_t6_noisy_steady_state(noisy):
     # measured (seed 0, t ≥ 150 s): true rms cross-track ≤ 0.0234 m, vertical ≤ 0.0255 m;
-    # max |cross| / |vertical| see assertion; spacing max 0.136 m, rms 0.058 m
+    # max |cross| 0.098 m, max |vertical| 0.092 m; spacing max 0.136 m, rms 0.058 m
     tr = noisy.traj
     ss = tr.t >= 150.0
     assert not noisy.metrics["aborted"]
@@ -202,8 +202,11 @@ def test_t8_nominal_run_is_well_behaved(either):
 def test_cross_terms_option_runs_finite():
     """``controller.cross_terms = True`` (backstepping cross terms) runs without NaN.
 
-    Measured on paper_v0: no abort; every UUV converges (max t_converge 38.6 s), rms
-    cross-track / vertical after 150 s ≤ 1e-6 m, spacing < 0.5 m from 23.4 s on.
+    Measured on paper_v0 (DESIGN.md §4: "made one vehicle oscillate"): no abort, all
+    finite, but UUV 3 never settles: a sustained vertical oscillation, true vertical error
+    up to 1.74 m (rms 1.26 m) after 150 s, |q| up to 0.88 rad/s after 100 s, |M_y| up to
+    15.4 kN·m after 50 s, min u 0.44 m/s, max |θ| 73.6°.  The other four converge
+    (t_converge 2.3-18.2 s); spacing < 0.5 m from 14.9 s on, max 0.13 m after 150 s.
     """
     tr = run_closed_loop(load_scenario("paper_v0").replace(**{"controller.cross_terms": True}))
     assert np.all(np.isfinite(tr.eta)) and np.all(np.isfinite(tr.nu))
