@@ -349,10 +349,7 @@ def offset_scenario(base: str, n: int, seed: int):
         co["adjacency"] = [[0.0]]
         co["K"] = [co["K"][0]]
     elif base.startswith("helix"):
-        # directed ring 0 → 1 → 2 → 0 as in helix3_v0, but K = 2: with helix3_v0's K = 5
-        # the v̄_d loop does not settle (see test_helix3_bundled_K5_settles below)
-        co["adjacency"] = [[0, 0, 1], [1, 0, 0], [0, 1, 0]]
-        co["K"] = [2.0] * 3
+        pass  # helix3_v0's own directed ring 0 → 1 → 2 → 0 with K = 2
     else:
         co["adjacency"] = [[0, 1, 0], [1, 0, 1], [0, 1, 0]]  # undirected line, K = 5
         co["K"] = co["K"][:3]
@@ -367,33 +364,14 @@ _LAWN3_REASON = (
 )
 
 CONVERGENCE_CASES = [
-    # (base, n, seed): measured max t_converge in comments
-    ("helix3_v0", 1, 0),  # 21.2 s
-    ("helix3_v0", 1, 1),  # 34.6 s
-    ("helix3_v0", 1, 2),  # 34.45 s
-    ("helix3_v0", 1, 3),  # 17.2 s
-    ("helix3_v0", 3, 0),  # 52.25 s
-    ("helix3_v0", 3, 1),  # 63.95 s
-    ("helix3_v0", 3, 2),  # 102.9 s
-    ("helix3_v0", 3, 3),  # 30.7 s
-    ("lawnmower4_v0", 1, 0),  # 18.4 s
-    ("lawnmower4_v0", 1, 1),  # 100.2 s
-    ("lawnmower4_v0", 1, 2),  # 29.0 s
-    ("lawnmower4_v0", 1, 3),  # 58.15 s
-    pytest.param(
-        "lawnmower4_v0",
-        3,
-        0,
-        marks=pytest.mark.xfail(strict=True, reason=_LAWN3_REASON.format(148.35)),
-    ),
-    ("lawnmower4_v0", 3, 1),  # 77.85 s
-    pytest.param(
-        "lawnmower4_v0",
-        3,
-        2,
-        marks=pytest.mark.xfail(strict=True, reason=_LAWN3_REASON.format(126.4)),
-    ),
-    ("lawnmower4_v0", 3, 3),  # 100.75 s
+    # (base, n, seed) with the bundled scenario gains (k1 = 4, eps1 = 16 lateral LOS);
+    # measured max t_converge when written: helix 1 UUV 21.5/16.1/24.1/17.4 s, helix 3 UUVs
+    # 30.8/43.4/57.9/31.3 s, lawnmower 1 UUV 18.4/37.2/29.0/24.6 s, lawnmower 3 UUVs
+    # 52.2/28.8/44.4/34.6 s.
+    (base, n, seed)
+    for base in ("helix3_v0", "lawnmower4_v0")
+    for n in (1, 3)
+    for seed in range(4)
 ]
 
 
@@ -411,13 +389,21 @@ def test_converges_on_other_paths_from_10m_off(base, n, seed):
     assert np.max(dist[tr.t >= 120.0]) < 0.5
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured on helix3_v0 as bundled (K = 5 on the directed 3-ring): sustained "
-    "coordination/speed limit cycle, u in [1.71, 4.24] m/s, spacing error 0.40 m and true "
-    "path distance up to 0.11 m for t ≥ 150 s; with K = 2 it settles to < 1e-3 m",
-)
-def test_helix3_bundled_K5_settles():
+@pytest.mark.parametrize("seed", [0, 2])
+@pytest.mark.xfail(strict=True, reason=_LAWN3_REASON.format(148.35) + " (seed 2: 126.4 s)")
+def test_paper_los_gains_converge_slowly_from_far_starts(seed):
+    """Why lawnmower4_v0/helix3_v0 use k1 = 4, eps1 = 16: with the paper's k1 = eps1 = 1."""
+    sc = offset_scenario("lawnmower4_v0", 3, seed).replace(
+        **{"controller.k1": 1.0, "controller.eps1": 1.0}
+    )
+    m = compute_metrics(run_closed_loop(sc))
+    t_conv = [v["t_converge_s"] for v in m["vehicles"]]
+    assert all(t is not None and t < 120.0 for t in t_conv), t_conv
+
+
+def test_helix3_bundled_settles():
+    """helix3_v0 uses K = 2; with K = 5 the directed 3-ring's v̄_d loop limit-cycles
+    (u in [1.71, 4.24] m/s, spacing error 0.40 m, path distance 0.11 m for t ≥ 150 s)."""
     tr = run_closed_loop("helix3_v0")
     late = tr.t >= 150.0
     assert np.max(spacing_error(tr)[late]) < 1e-3
