@@ -393,20 +393,19 @@ def _run_baseline(args: argparse.Namespace) -> int:
         base = base.replace(**{"sim.duration": float(args.duration)})
     noisy = base.replace(**{"disturbances.noise.enabled": True})
     sc = noisy if args.noise else base
+    noise_tag = "_noise" if args.noise and not base.disturbances.noise.enabled else ""
 
-    out = args.out or os.path.join(
-        "results", f"{sc.name}{'_noise' if args.noise else ''}_{args.controller}"
-    )
+    out = args.out or os.path.join("results", f"{sc.name}{noise_tag}_{args.controller}")
     os.makedirs(out, exist_ok=True)
 
     print(
         f"running {sc.name} ({sc.n_vehicles} UUVs, {sc.duration:g} s, controller "
-        f"{args.controller}{', noise' if args.noise else ''}) ...",
+        f"{args.controller}{', noise' if sc.disturbances.noise.enabled else ''}) ...",
         file=sys.stderr,
     )
     traj = _run_one(sc, args.controller, args)
     m = compute_metrics(traj, t_ss=args.t_ss)
-    m["noise"] = bool(args.noise)
+    m["noise"] = bool(sc.disturbances.noise.enabled)
     m["seed"] = int(args.seed)
     written = [write_metrics(m, os.path.join(out, "metrics.json"))]
     if not args.no_figures:
@@ -419,7 +418,7 @@ def _run_baseline(args: argparse.Namespace) -> int:
 
         runs = {}
         for ctrl in ("paper", "pid"):
-            if args.noise and ctrl == args.controller:
+            if sc.disturbances.noise.enabled and ctrl == args.controller:
                 runs[ctrl] = traj
             else:
                 print(f"running {noisy.name} with noise, controller {ctrl} ...", file=sys.stderr)
