@@ -1,0 +1,134 @@
+"""SB3 VecEnv contract of uuv_marl.rl.vec_env.UUVVecEnv."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
+
+from uuv_marl.rl.vec_env import UUVVecEnv  # noqa: E402
+
+SHORT = {"sim.duration": 1.0}  # 20 steps at dt = 0.05
+
+
+def _zeros(v):
+    return np.zeros((v.num_envs, 3), dtype=np.float32)
+
+
+def test_spaces_and_reset():
+    v = UUVVecEnv("paper_disturbed_v0", n_envs=2, seed=0)
+    assert v.num_envs == 2 * v.N
+    obs = v.reset()
+    assert obs.shape == (v.num_envs, 29) and obs.dtype == np.float32
+    assert len(v.reset_infos) == v.num_envs
+    assert v.observation_space.contains(obs[0])
+    assert v.action_space.shape == (3,)
+
+
+def test_truncation_terminal_observation_and_autoreset():
+    v = UUVVecEnv("paper_v0", n_envs=2, seed=0, overrides=SHORT)
+    v.reset()
+    n = v.env.n_steps
+    for t in range(n):
+        before = v.env.obs.reshape(v.num_envs, -1).copy()
+        obs, rew, dones, infos = v.step(_zeros(v))
+        assert rew.shape == (v.num_envs,) and rew.dtype == np.float32
+        if t < n - 1:
+            assert not dones.any()
+            assert all(i == {} for i in infos)
+    assert dones.all()
+    for k, info in enumerate(infos):
+        assert info["TimeLimit.truncated"] is True
+        term = info["terminal_observation"]
+        assert term.shape == (29,)
+        assert not np.array_equal(term, before[k])  # last step's obs, not the previous one
+        assert set(info["episode_cost_terms"]) >= {"cross_track", "vertical", "energy"}
+    # auto-reset: steps counters back to zero, obs = fresh episode (time fraction 0)
+    assert (v.env.sim.steps == 0).all()
+    assert np.allclose(obs[:, 28], 0.0)
+    assert not np.allclose(obs, np.stack([i["terminal_observation"] for i in infos]))
+
+
+def test_termination_not_truncated():
+    # a tiny distance bound makes every environment fail on the first step
+    v = UUVVecEnv("paper_v0", n_envs=2, seed=0, overrides={"episode.max_path_distance": 1e-3})
+    v.reset()
+    obs, rew, dones, infos = v.step(_zeros(v))
+    assert dones.all()
+    assert all(i["TimeLimit.truncated"] is False for i in infos)
+    assert all("terminal_observation" in i for i in infos)
+    assert (rew < -50).all()  # failure penalty
+    assert any(i["failure"] for i in infos)
+
+
+def _rollout(seed, n=200):
+    v = UUVVecEnv("paper_disturbed_v0", n_envs=2)
+    v.seed(seed)
+    obs = [v.reset()]
+    rews = []
+    rng = np.random.default_rng(123)
+    for _ in range(n):
+        o, r, _, _ = v.step(rng.uniform(-0.2, 0.2, (v.num_envs, 3)).astype(np.float32))
+        obs.append(o)
+        rews.append(r)
+    return np.array(obs), np.array(rews)
+
+
+def test_seeding_determinism():
+    o1, r1 = _rollout(7)
+    o2, r2 = _rollout(7)
+    o3, _ = _rollout(8)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+    assert not np.array_equal(o1, o3)
+
+
+def test_seed_applies_at_next_reset():
+    v = UUVVecEnv("paper_disturbed_v0", n_envs=1)
+    v.seed(3)
+    a = v.reset()
+    v.reset()  # continues the stream: a different episode
+    v.seed(3)
+    b = v.reset()
+    np.testing.assert_array_equal(a, b)
+
+
+def test_set_options_alpha():
+    v = UUVVecEnv("paper_v0", n_envs=1, alpha=1.0)
+    v.set_options({"alpha": 0.3})
+    assert v.env.sim.alpha == 1.0
+    v.reset()
+    assert v.env.sim.alpha == 0.3
+    with pytest.raises(ValueError):
+        v.set_options({"nope": 1})
+
+
+def test_attr_methods():
+    v = UUVVecEnv("paper_v0", n_envs=2, seed=0)
+    assert v.get_attr("N") == [v.N] * v.num_envs
+    assert v.get_attr("n_steps", [0, 3]) == [v.env.n_steps] * 2
+    assert v.env_method("get_wrapper_attr", "render_mode", indices=[1]) == [None]
+    v.set_attr("render_mode", "rgb_array")
+    assert v.get_attr("render_mode", 0) == ["rgb_array"]
+    names = v.env_method("failure_names", 0, indices=[0, 1])
+    assert names == [[""] * v.N] * 2
+    assert v.env_is_wrapped(object) == [False] * v.num_envs
+    with pytest.raises(AttributeError):
+        v.get_attr("no_such_attribute")
+    v.render()
+    v.close()
+
+
+def test_vecnormalize_vecmonitor():
+    v = UUVVecEnv("paper_v0", n_envs=2, seed=0, overrides=SHORT)
+    env = VecNormalize(VecMonitor(v), norm_obs=True, norm_reward=True)
+    obs = env.reset()
+    assert obs.shape == (v.num_envs, 29)
+    for _ in range(v.env.n_steps):
+        obs, rew, dones, infos = env.step(np.zeros((v.num_envs, 3)))
+    assert dones.all()
+    assert all("episode" in i for i in infos)
+    assert infos[0]["episode"]["l"] == v.env.n_steps
+    assert all(np.isfinite(i["terminal_observation"]).all() for i in infos)
+    assert np.isfinite(obs).all() and np.isfinite(rew).all()
