@@ -12,10 +12,12 @@ default:
   alpha: 1.0
   mode: residual
   zero_init: true
-  normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 10.0}
+  # clip_reward is large on purpose: the failure penalty (penalty x remaining steps, one
+  # step) must not be clipped away by VecNormalize (with 10 it was, and vehicles flipped).
+  normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 1000.0}
   critic_warmup_steps: 0
   eval_freq: 1000000
-  eval_episodes: 8
+  eval_episodes: 24
   eval_seed0: 10000
   checkpoint_freq: 2000000
   n_steps: 256

@@ -213,8 +213,13 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
         a, _ = model.predict(o, deterministic=True)
         return a
 
+    gains_data = None
+    if cfg.get("base_gains"):
+        with open(os.path.join(d, cfg["base_gains"])) as f:
+            gains_data = json.load(f)
     info = {
         "algo": algo,
+        "base_gains": gains_data,
         "alpha": float(cfg.get("alpha", 1.0)),
         "mode": cfg.get("mode", "residual"),
         "model": zpath,
@@ -381,8 +386,17 @@ def _run(args: argparse.Namespace) -> int:
             raise CLIError(f"agent not found: {path}")
         fn, info = load_agent(path)
         m = info["mode"] if name == "residual" else mode
-        policies[name] = run_episodes(sc, seeds, fn, mode=m, alpha=info["alpha"], traces=True)
-        meta[f"{name}_agent"] = {k: v for k, v in info.items()}
+        g = None
+        if info["base_gains"] is not None and m == "residual":
+            from uuv_marl.rl.tune import gains_from_json
+
+            g = gains_from_json(sc, info["base_gains"])
+        policies[name] = run_episodes(
+            sc, seeds, fn, mode=m, alpha=info["alpha"], gains=g, traces=True
+        )
+        meta[f"{name}_agent"] = {k: v for k, v in info.items() if k != "base_gains"}
+        if info["base_gains"] is not None:
+            meta[f"{name}_agent"]["base_gains"] = info["base_gains"].get("gains")
     print(format_table(policies))
     result = {
         "scenario": sc.name,

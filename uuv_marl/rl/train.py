@@ -47,6 +47,7 @@ PROJECT_KEYS = (
     "eval_seed0",
     "checkpoint_freq",
     "zero_init",
+    "base_gains",
 )
 DEFAULT_HP_DIR = os.path.join("agents", "hyperparams")
 
@@ -175,15 +176,16 @@ def _callbacks():
         seed) with the training VecNormalize statistics in eval mode.
         """
 
-        def __init__(self, scenario, seeds, eval_freq, out, mode, alpha, overrides, verbose=1):
+        def __init__(self, scenario, seeds, eval_freq, out, mode, alpha, gains=None, verbose=1):
             super().__init__(verbose)
+            self.gains = gains
+            self.base = None
             self.scenario = scenario
             self.seeds = list(seeds)
             self.eval_freq = int(eval_freq)
             self.out = out
             self.mode = mode
             self.alpha = alpha
-            self.overrides = overrides
             self.best_cost = np.inf
             self.best_step = None
             self.analytic = None
@@ -194,9 +196,9 @@ def _callbacks():
             from uuv_marl.rl.evaluate import run_episodes
 
             if self.analytic is None:
-                self.analytic = run_episodes(
-                    self.scenario, self.seeds, None, overrides=self.overrides
-                )
+                self.analytic = run_episodes(self.scenario, self.seeds, None)
+                if self.gains is not None:
+                    self.base = run_episodes(self.scenario, self.seeds, None, gains=self.gains)
                 if self.verbose:
                     print(
                         f"eval seeds {self.seeds[0]}…{self.seeds[-1]}: analytic cost "
@@ -222,7 +224,7 @@ def _callbacks():
                 policy,
                 mode=self.mode,
                 alpha=self.alpha,
-                overrides=self.overrides,
+                gains=self.gains,
             )
             a = self.analytic
             rec = {
@@ -242,6 +244,9 @@ def _callbacks():
             L.record("eval/rms_cross_track_m", m["rms_cross_track_m"])
             L.record("eval/rms_vertical_m", m["rms_vertical_m"])
             L.record("eval/analytic_failure_rate", a["failure_rate"])
+            if self.base is not None:
+                rec["base_law_cost"] = self.base["mean_cost"]
+                L.record("eval/base_law_cost", self.base["mean_cost"])
             if hasattr(model.policy, "log_std"):
                 L.record("train/log_std_mean", float(model.policy.log_std.detach().mean()))
             new_best = m["mean_cost"] < self.best_cost
@@ -295,6 +300,7 @@ def train(
     alpha: float | None = None,
     hyperparams: str | None = None,
     mode: str | None = None,
+    base_gains: str | None = None,
     overrides: dict | None = None,
     progress: bool = True,
     command: str | None = None,
@@ -331,6 +337,17 @@ def train(
     ckpt_freq = int(hp.get("checkpoint_freq", 500_000))
     zero_init = bool(hp.get("zero_init", True))
     policy_name = hp.get("policy", "MlpPolicy")
+    base_gains = base_gains or hp.get("base_gains")
+    gains = None
+    gains_data = None
+    if base_gains:
+        from uuv_marl.rl.tune import gains_from_json
+
+        if not os.path.exists(base_gains):
+            raise FileNotFoundError(f"base gains file not found: {base_gains}")
+        with open(base_gains) as f:
+            gains_data = json.load(f)
+        gains = gains_from_json(sc, gains_data)
     kwargs = {k: v for k, v in hp.items() if k not in PROJECT_KEYS}
     for k in ("learning_rate", "clip_range"):
         if k in kwargs:
@@ -339,10 +356,17 @@ def train(
     hp_used.update(
         n_timesteps=n_timesteps, n_envs=B, alpha=alpha, mode=mode, critic_warmup_steps=warmup
     )
+    if base_gains:
+        hp_used["base_gains"] = base_gains
     os.makedirs(out, exist_ok=True)
+    if gains_data is not None:
+        with open(os.path.join(out, "base_gains.json"), "w") as f:
+            json.dump(gains_data, f, indent=1)
     torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)))
 
-    venv = UUVVecEnv(sc, n_envs=B, mode=mode, alpha=alpha, seed=seed, overrides=overrides)
+    venv = UUVVecEnv(
+        sc, n_envs=B, mode=mode, alpha=alpha, gains=gains, seed=seed, overrides=overrides
+    )
     venv.seed(seed)
     env = VecMonitor(venv)
     Algo = algos[algo]
@@ -369,7 +393,7 @@ def train(
     EpisodeTerms, CostEval = _callbacks()
     n_sub = venv.num_envs
     eval_seeds = range(eval_seed0, eval_seed0 + eval_episodes)
-    ev = CostEval(sc, eval_seeds, eval_freq, out, mode, alpha, overrides=None, verbose=1)
+    ev = CostEval(sc, eval_seeds, eval_freq, out, mode, alpha, gains=gains, verbose=1)
     cbs = [
         EpisodeTerms(),
         CheckpointCallback(
@@ -418,10 +442,13 @@ def train(
         "eval": {
             "seeds": list(eval_seeds),
             "analytic_cost": ev.analytic["mean_cost"] if ev.analytic else None,
+            "base_law_cost": ev.base["mean_cost"] if ev.base else None,
             "best_cost": float(ev.best_cost),
             "best_timesteps": ev.best_step,
             "history": ev.history,
         },
+        "base_gains": "base_gains.json" if gains_data is not None else None,
+        "base_gains_values": gains_data.get("gains") if gains_data else None,
         "shared_policy": "one policy shared by all vehicles (B*N sub-environments)",
     }
     with open(os.path.join(out, "config.json"), "w") as f:
@@ -473,6 +500,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--alpha", type=float, default=None, help="residual scale α")
     p.add_argument("--mode", choices=("residual", "direct"), default=None)
     p.add_argument("--hyperparams", metavar="FILE", default=None)
+    p.add_argument(
+        "--base-gains",
+        metavar="FILE",
+        default=None,
+        help="residual on top of the analytic law with these gains (a `tune` JSON); "
+        "copied into OUT/base_gains.json",
+    )
     p.add_argument("--duration", type=float, default=None, help="override scenario duration, s")
     p.add_argument("--eval-freq", type=int, default=None, help="override eval_freq")
     p.add_argument("--eval-episodes", type=int, default=None, help="override eval_episodes")
@@ -510,6 +544,7 @@ def _run(args: argparse.Namespace) -> int:
         alpha=args.alpha,
         hyperparams=hp_file,
         mode=args.mode,
+        base_gains=args.base_gains,
         progress=not args.no_progress,
         command=cmd,
     )
