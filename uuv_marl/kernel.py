@@ -1,19 +1,80 @@
-"""The fused, compiled batch step: composition → RK4 → measurement → controller.
+"""The fused, compiled batch step: composition → RK4 → measurement → controller → env.
 
 One call advances every (environment, vehicle) pair by one 20 Hz control period.  It is
 the only place that glues the per-equation kernels together, and it is what the batched
-simulator, the PettingZoo env, the Gymnasium envs and the SB3 VecEnv all call.
+simulator, the PettingZoo env, the Gymnasium envs and the SB3 VecEnv all call.  Per
+environment, in order (each part switched by a flag):
+
+1. ``do_proc``: the disturbance processes driven by random numbers drawn beforehand in
+   Python (Gauss-Markov ocean current, communication delay line and dropout);
+2. ``do_apply``: compose the action with τ_ref (:mod:`uuv_marl.residual`), one RK4 step;
+3. ``do_control``: (D⁻¹Lγ)_i from the received γ, reference controller on the measured
+   state → τ_ref for the next step; then (``do_proc``) t += dt, steps += 1;
+4. ``env_on``: rewards (:func:`uuv_marl.envs.reward.vehicle_reward`), failure codes
+   (:func:`failure_code`), termination, truncation and the failure penalty;
+5. ``obs_on``: observations (:func:`uuv_marl.envs.observation.vehicle_observation`).
+
+The implementation :func:`_step_impl` is a single Python function compiled twice: with
+``parallel=True`` (``prange`` over environments, :data:`step_parallel`) and serially
+(:data:`step_serial`, no thread-pool launch: faster for a handful of environments).
+Environments are independent, so both give bit-identical results.  With
+``NUMBA_DISABLE_JIT=1`` the very same code runs as plain Python.
 """
 
 from __future__ import annotations
 
+import math
+import types
+
+import numpy as np
 from numba import njit, prange
+from numba.core.compiler import CompilerBase, DefaultPassBuilder
 
 from uuv_marl.control import layout as L
 from uuv_marl.control.paper import paper_control
 from uuv_marl.control.pid import pid_control
 from uuv_marl.dynamics import rk4_vehicle
 from uuv_marl.residual import compose_component
+
+# vehicle_reward and vehicle_observation (uuv_marl.envs.*) are bound into this module's
+# globals by _bind_env_kernels() before the first call: importing uuv_marl.envs here could
+# close an import cycle (envs/__init__ → envs.batch → sim → kernel).
+vehicle_reward = None
+vehicle_observation = None
+
+#: Failure causes (index = code).  0 means no failure.
+FAILURES = ("", "non_finite_state", "pitch_limit", "path_distance", "path_end")
+F_OK, F_NONFINITE, F_PITCH, F_DISTANCE, F_END = range(5)
+
+#: Below this batch size the serial twin of the step kernel is used.
+PARALLEL_MIN_BATCH = 8
+
+
+@njit(cache=True, inline="always")
+def failure_code(e, n, d, c, path_tau_max, max_dist, max_pitch):
+    """Failure code of one vehicle (η ``e``, ν ``n``, diagnostics ``d``, controller state
+    ``c``); the most severe cause wins: non-finite > pitch > distance > path end."""
+    for j in range(5):
+        if not (math.isfinite(e[j]) and math.isfinite(n[j])):
+            return F_NONFINITE
+    if abs(e[3]) >= max_pitch:
+        return F_PITCH
+    dist = math.sqrt(d[L.D_X1] * d[L.D_X1] + d[L.D_Y1] * d[L.D_Y1] + d[L.D_Z1] * d[L.D_Z1])
+    if dist > max_dist:
+        return F_DISTANCE
+    if c[L.C_TAU] > path_tau_max:
+        return F_END
+    return F_OK
+
+
+@njit(cache=True)
+def failure_codes(eta, nu, D, C, path_tau_max, max_dist, max_pitch, out):
+    """Fill ``out`` (B, N) int64 with :func:`failure_code` of every vehicle."""
+    for b in range(eta.shape[0]):
+        for i in range(eta.shape[1]):
+            out[b, i] = failure_code(
+                eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], max_dist, max_pitch
+            )
 
 
 @njit(cache=True, inline="always")
@@ -53,37 +114,66 @@ def _vehicle_control(b, i, eta, nu, C, D, Pm, G, br, kd, cf, ns, ce, noise, sigm
     tr[2] = Mz
 
 
-@njit(cache=True, parallel=True)
-def batch_step(
-    eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce, noise, use_noise,
-    sigma, cur, act, use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out,
-    do_apply, do_control, active,
+def _step_impl(
+    eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, ell, recv, use_recv, ce, noise,
+    use_noise, sigma, cur, cur_mean, gm, gm_z, gm_c1, gm_c2, use_gm, hist, drop, dropout, act,
+    use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out, t, steps,
+    do_proc, do_apply, do_control, active, env_on, obs_on, w, path_tau_max, max_dist,
+    max_pitch, n_steps, penalty, prev_act, reward, terms, extra, failure, terminated,
+    truncated, obs,
 ):  # fmt: skip
-    """Advance all environments in place, in two phases per environment.
-
-    Apply phase (``do_apply``): compose the action with the τ_ref computed at the current
-    sample (:mod:`uuv_marl.residual`) into ``tau_out`` and advance the plant one RK4 step.
-    Control phase (``do_control``): build (D⁻¹Lγ)_i from the received γ and run the
-    reference controller on the (new) measured state, giving τ_ref for the next step.
+    """Advance (or just re-measure) every ``active`` environment in place; see module.
 
     Shapes: η, ν (B, N, 5); C (B, N, NC); D (B, N, ND); Pplant (B, N, n_params);
-    Pm (n_params,); G (N, NG); paths packed per vehicle; A (N, N); deg (N,);
-    recv (B, N, N) the γ_j last received by i (used if ``use_recv``, else γ is exchanged
-    ideally); ce (B, N) output (D⁻¹Lγ)_i; noise (B, N, 10) standard normals scaled by
-    sigma (10,); cur (B, 3); act (B, N, 3); τ_ref and τ_out (B, N, 3); ``active`` (B,)
-    bool, environments left untouched where False.
+    Pm (n_params,); G (N, NG); paths packed per vehicle (br, kd, cf, ns); A (N, N);
+    deg, ell (N,); recv (B, N, N) the γ_j last received by i (used if ``use_recv``, else γ
+    is exchanged ideally); ce (B, N) output (D⁻¹Lγ)_i; noise (B, N, 10) standard normals
+    scaled by sigma (10,); cur, cur_mean (B, 3); gm, gm_z (B, 2) current Gauss-Markov
+    state and its normals (gm ← gm + (−gm c1 + c2 z) if ``use_gm``); hist (delay+1, B, N)
+    γ delay line; drop (B, N, N) uniforms for the link dropout probability ``dropout``;
+    act (B, N, 3) actions (clipped in place to [−1, 1] when ``env_on``); τ_ref and τ_out
+    (B, N, 3); t (B,) float, steps (B,) int64; ``active`` (B,) bool, environments left
+    untouched where False.  Env outputs (``env_on`` / ``obs_on``): prev_act (B, N, 3),
+    reward (B, N), terms (B, N, N_TERMS), extra (B, N, 5), failure (B, N) int64,
+    terminated / truncated (B,) bool, obs (B, N, OBS_DIM).
     """
     B = eta.shape[0]
     N = eta.shape[1]
     for b in prange(B):
         if not active[b]:
             continue
+        if do_proc:
+            if use_gm:
+                for k in range(2):
+                    g = gm[b, k]
+                    g = g + (-g * gm_c1 + gm_c2 * gm_z[b, k])
+                    gm[b, k] = g
+                    cur[b, k] = cur_mean[b, k] + g
+            if use_recv:
+                # γ broadcast now arrives len(hist) - 1 steps later, unless the link drops it
+                nd = hist.shape[0] - 1
+                for k in range(nd, 0, -1):
+                    for j in range(N):
+                        hist[k, b, j] = hist[k - 1, b, j]
+                for j in range(N):
+                    hist[0, b, j] = C[b, j, L.C_S] / ell[j]
+                for i in range(N):
+                    for j in range(N):
+                        if A[i, j] > 0 and (dropout <= 0.0 or drop[b, i, j] >= dropout):
+                            recv[b, i, j] = hist[nd, b, j]
         if do_apply:
             for i in range(N):
                 tr = tau_ref[b, i]
                 to = tau_out[b, i]
                 for j in range(3):
                     a = act[b, i, j] if use_act else 0.0
+                    if a > 1.0:
+                        a = 1.0
+                    elif a < -1.0:
+                        a = -1.0
+                    if env_on:
+                        act[b, i, j] = a
+                        prev_act[b, i, j] = a
                     to[j] = compose_component(tr[j], a, mode, alpha, tau_max[j], tau_lim[j])
                 rk4_vehicle(Pplant[b, i], eta[b, i], nu[b, i], to, cur[b], tau_lim, dt)
         if do_control:
@@ -102,3 +192,139 @@ def batch_step(
                     b, i, eta, nu, C, D, Pm, G, br, kd, cf, ns, ce, noise, sigma, ctrl_kind, dt,
                     tau_ref, use_noise,
                 )  # fmt: skip
+        if do_proc:
+            t[b] += dt
+            steps[b] += 1
+        if env_on:
+            term = False
+            for i in range(N):
+                vehicle_reward(
+                    b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau_out, tau_max, tau_lim,
+                    w, dt, reward, terms, extra,
+                )  # fmt: skip
+                code = failure_code(
+                    eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], max_dist, max_pitch
+                )
+                failure[b, i] = code
+                if code != F_OK:
+                    term = True
+            terminated[b] = term
+            truncated[b] = steps[b] >= n_steps and not term
+            if term:
+                remaining = n_steps - steps[b]
+                if remaining < 0:
+                    remaining = 0
+                pen = penalty * (remaining + 1)
+                for i in range(N):
+                    reward[b, i] -= pen
+        if obs_on:
+            tfrac = steps[b] / n_steps
+            for i in range(N):
+                vehicle_observation(
+                    b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br,
+                    kd, cf, ns, tau_ref, tau_max, prev_act, tfrac, obs,
+                )  # fmt: skip
+
+
+def _named_copy(fn, name):
+    """``fn`` under another ``__qualname__``, so its numba cache files are its own (the
+    cache index is keyed by name and line, not by the ``parallel`` flag)."""
+    f = types.FunctionType(fn.__code__, fn.__globals__, name, fn.__defaults__, fn.__closure__)
+    f.__qualname__ = name
+    f.__doc__ = fn.__doc__
+    f.__module__ = fn.__module__
+    return f
+
+
+class _NoAliasCompiler(CompilerBase):
+    """Standard nopython pipeline with ``noalias`` array arguments.
+
+    parallel=True already compiles the prange body this way (numba marks the outlined
+    gufunc's arrays noalias when the body creates no aliases); without it the serial twin
+    is ~1.7x slower per environment.  The kernel never receives overlapping arrays.
+    """
+
+    def define_pipelines(self):
+        self.state.flags.noalias = True
+        return [DefaultPassBuilder.define_nopython_pipeline(self.state)]
+
+
+step_parallel = njit(cache=True, parallel=True)(_named_copy(_step_impl, "step_parallel"))
+step_serial = njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler)(
+    _named_copy(_step_impl, "step_serial")
+)
+
+
+def _bind_env_kernels() -> None:
+    g = globals()
+    if g["vehicle_reward"] is None:
+        from uuv_marl.envs.observation import vehicle_observation
+        from uuv_marl.envs.reward import vehicle_reward
+
+        g["vehicle_observation"] = vehicle_observation
+        g["vehicle_reward"] = vehicle_reward
+
+
+def step_kernel(batch_size: int):
+    """The twin of the step kernel to use for ``batch_size`` environments."""
+    _bind_env_kernels()
+    return step_serial if batch_size < PARALLEL_MIN_BATCH else step_parallel
+
+
+def env_buffers(B: int, N: int) -> dict:
+    """Zeroed env output arrays for :func:`_step_impl` (``prev_act`` … ``obs``)."""
+    from uuv_marl.envs.observation import OBS_DIM
+    from uuv_marl.envs.reward import N_TERMS
+
+    return {
+        "prev_act": np.zeros((B, N, 3)),
+        "reward": np.zeros((B, N)),
+        "terms": np.zeros((B, N, N_TERMS)),
+        "extra": np.zeros((B, N, 5)),
+        "failure": np.zeros((B, N), dtype=np.int64),
+        "terminated": np.zeros(B, dtype=np.bool_),
+        "truncated": np.zeros(B, dtype=np.bool_),
+        "obs": np.zeros((B, N, OBS_DIM)),
+    }
+
+
+_DUMMY: dict = {}
+
+
+def _dummies():
+    if not _DUMMY:
+        _DUMMY.update(
+            env_buffers(1, 1),
+            t=np.zeros(1),
+            w=np.zeros(1),
+            ptm=np.zeros(1),
+            cur_mean=np.zeros((1, 3)),
+            gm=np.zeros((1, 2)),
+            gm_z=np.zeros((1, 2)),
+            hist=np.zeros((1, 1, 1)),
+            drop=np.zeros((1, 1, 1)),
+            steps=np.zeros(1, dtype=np.int64),
+        )
+    return _DUMMY
+
+
+def batch_step(
+    eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce, noise, use_noise,
+    sigma, cur, act, use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out,
+    do_apply, do_control, active,
+):  # fmt: skip
+    """Apply and/or control phases only (no disturbance processes, no env outputs).
+
+    Kept for callers of the original two-phase kernel; :class:`uuv_marl.sim.BatchSim`
+    calls :func:`_step_impl` directly.
+    """
+    d = _dummies()
+    step_kernel(eta.shape[0])(
+        eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, G[:, L.ELL].copy(), recv,
+        use_recv, ce, noise, use_noise, sigma, cur, d["cur_mean"], d["gm"], d["gm_z"], 0.0, 0.0,
+        False, d["hist"], d["drop"], 0.0, act, use_act, mode, alpha, tau_max, tau_lim,
+        ctrl_kind, dt, tau_ref, tau_out, d["t"], d["steps"], False, do_apply, do_control, active,
+        False, False, d["w"], d["ptm"], 0.0, 0.0, 1, 0.0, d["prev_act"], d["reward"], d["terms"],
+        d["extra"],
+        d["failure"], d["terminated"], d["truncated"], d["obs"],
+    )  # fmt: skip

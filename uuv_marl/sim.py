@@ -16,14 +16,20 @@ import numpy as np
 from uuv_marl import params as P_
 from uuv_marl.control import layout as L
 from uuv_marl.graph import CommGraph
-from uuv_marl.kernel import batch_step
+from uuv_marl.kernel import (  # noqa: F401  (FAILURES, F_* are re-exported)
+    F_DISTANCE,
+    F_END,
+    F_NONFINITE,
+    F_OK,
+    F_PITCH,
+    FAILURES,
+    env_buffers,
+    failure_codes,
+    step_kernel,
+)
 from uuv_marl.paths import Path, PathBank, make_path
 from uuv_marl.residual import MODES, TAU_MAX
 from uuv_marl.scenario import Scenario, load_scenario
-
-#: Failure causes (index = code).  0 means no failure.
-FAILURES = ("", "non_finite_state", "pitch_limit", "path_distance", "path_end")
-F_OK, F_NONFINITE, F_PITCH, F_DISTANCE, F_END = range(5)
 
 
 def build_paths(scenario: Scenario) -> list[Path]:
@@ -109,10 +115,42 @@ class BatchSim:
         )
         self._s0 = np.array([v.s0 for v in sc.vehicles], dtype=np.float64)
         self.max_pitch = np.deg2rad(sc.episode.max_pitch_deg)
+        # per-step process constants and preallocated random-number buffers
+        self.max_dist = float(sc.episode.max_path_distance)
+        self._max_pitch = float(self.max_pitch)
+        cu = d.current
+        self._use_gm = bool(cu.enabled and cu.gm_sigma > 0)
+        self._gm_c1 = float(self.dt / cu.gm_tau) if self._use_gm else 0.0
+        self._gm_c2 = (
+            float(cu.gm_sigma * np.sqrt(2.0 * self.dt / cu.gm_tau)) if self._use_gm else 0.0
+        )
+        self._gm_z = np.zeros((B, 2))
+        self._dropout = float(d.comm.dropout)
+        self._drop = np.zeros((B, N, N) if self._dropout > 0 else (1, 1, 1))
+        self._kern = step_kernel(B)
+        self._no_env = env_buffers(1, 1)
+        self._env = None
+        self._envargs = self._pack_env(np.zeros(1), 1, 0.0, self._no_env)
+
+    @staticmethod
+    def _pack_env(w, n_steps, penalty, bufs):
+        return (
+            w, int(n_steps), float(penalty), bufs["prev_act"], bufs["reward"], bufs["terms"],
+            bufs["extra"], bufs["failure"], bufs["terminated"], bufs["truncated"], bufs["obs"],
+        )  # fmt: skip
+
+    def _attach_env(self, w, n_steps, penalty, bufs) -> None:
+        """Let the fused kernel also fill an env's outputs (see :mod:`uuv_marl.envs.batch`)."""
+        self._env = bufs
+        self._envargs = self._pack_env(np.ascontiguousarray(w, dtype=np.float64), n_steps,
+                                       penalty, bufs)  # fmt: skip
 
     # ------------------------------------------------------------------ reset
     def reset(self, rng: np.random.Generator, envs=None) -> None:
         """Reset all environments (or the boolean/int index ``envs``) drawing from ``rng``."""
+        self._reset(rng, envs, False)
+
+    def _reset(self, rng, envs, observe: bool) -> None:
         idx = np.arange(self.B) if envs is None else np.arange(self.B)[envs]
         k = idx.shape[0]
         if k == 0:
@@ -163,7 +201,7 @@ class BatchSim:
             self.noise[idx] = rng.standard_normal((k, N, 10))
         active = np.zeros(self.B, dtype=np.bool_)
         active[idx] = True
-        self._kernel(None, "reference", False, True, active)
+        self._call(self._zero_act, False, 0, False, False, True, active, False, observe)
 
     # ------------------------------------------------------------------ step
     @property
@@ -182,52 +220,41 @@ class BatchSim:
         and the reference controller computes the next τ_ref.  Random draws, in order:
         current (Gauss-Markov), measurement noise, communication dropout.
         """
-        d = self.scenario.disturbances
-        if d.current.enabled and d.current.gm_sigma > 0:
-            tau_c = d.current.gm_tau
-            self.gm += -self.gm * (self.dt / tau_c) + d.current.gm_sigma * np.sqrt(
-                2.0 * self.dt / tau_c
-            ) * rng.standard_normal(self.gm.shape)
-            self.cur[:, :2] = self.cur_mean[:, :2] + self.gm
-        if self.use_noise:
-            self.noise[...] = rng.standard_normal(self.noise.shape)
-        if self.use_recv:
-            # γ broadcast now arrives comm.delay steps later, unless the link drops it
-            self.gamma_hist = np.roll(self.gamma_hist, 1, axis=0)
-            self.gamma_hist[0] = self.gamma
-            delivered = self.gamma_hist[-1]
-            ok = np.broadcast_to(self.A > 0, self.recv.shape)
-            if d.comm.dropout > 0:
-                ok = ok & (rng.random(self.recv.shape) >= d.comm.dropout)
-            np.copyto(self.recv, np.broadcast_to(delivered[:, None, :], self.recv.shape), where=ok)
-        self._kernel(action, mode, True, True, self._all)
-        self.t += self.dt
-        self.steps += 1
+        if action is None:
+            self._advance(rng, self._zero_act, False, MODES[mode], False)
+        else:
+            act = np.ascontiguousarray(action, dtype=np.float64)
+            self._advance(rng, act, True, MODES[mode], False)
 
-    def _kernel(self, action, mode, do_apply, do_control, active):
-        use_act = action is not None
-        act = self._zero_act if action is None else action
-        batch_step(
+    def _advance(self, rng, act, use_act: bool, mode: int, env_on: bool) -> None:
+        """Draw this step's random numbers (in the documented order), then one kernel call."""
+        if self._use_gm:
+            rng.standard_normal(out=self._gm_z)
+        if self.use_noise:
+            rng.standard_normal(out=self.noise)
+        if self.use_recv and self._dropout > 0:
+            rng.random(out=self._drop)
+        self._call(act, use_act, mode, True, True, True, self._all, env_on, env_on)
+
+    def _call(self, act, use_act, mode, do_proc, do_apply, do_control, active, env_on, obs_on):
+        self._kern(
             self.eta, self.nu, self.ctrl, self.diag, self.Pplant, self.Pm, self.G,
             self.bank.breaks, self.bank.kinds, self.bank.coef, self.bank.nseg, self.A, self.deg,
-            self.recv, self.use_recv, self.ce, self.noise, self.use_noise, self.sigma, self.cur,
-            act, use_act, MODES[mode], self.alpha, self.tau_max, self.tau_lim, self.ctrl_kind,
-            self.dt, self.tau_ref, self.tau, do_apply, do_control, active,
+            self.ell, self.recv, self.use_recv, self.ce, self.noise, self.use_noise, self.sigma,
+            self.cur, self.cur_mean, self.gm, self._gm_z, self._gm_c1, self._gm_c2, self._use_gm,
+            self.gamma_hist, self._drop, self._dropout, act, use_act, mode, self.alpha,
+            self.tau_max, self.tau_lim, self.ctrl_kind, self.dt, self.tau_ref, self.tau, self.t,
+            self.steps, do_proc, do_apply, do_control, active, env_on, obs_on,
+            self._envargs[0], self.bank.tau_max, self.max_dist, self._max_pitch, *self._envargs[1:],
         )  # fmt: skip
 
     def failures(self) -> np.ndarray:
         """Failure code per (env, vehicle) for the current state; see ``FAILURES``."""
         code = np.zeros((self.B, self.N), dtype=np.int64)
-        dist = np.sqrt(
-            self.diag[:, :, L.D_X1] ** 2
-            + self.diag[:, :, L.D_Y1] ** 2
-            + self.diag[:, :, L.D_Z1] ** 2
-        )
-        code[self.ctrl[:, :, L.C_TAU] > self.bank.tau_max] = F_END
-        code[dist > self.scenario.episode.max_path_distance] = F_DISTANCE
-        code[np.abs(self.eta[:, :, 3]) >= self.max_pitch] = F_PITCH
-        bad = ~(np.isfinite(self.eta).all(-1) & np.isfinite(self.nu).all(-1))
-        code[bad] = F_NONFINITE
+        failure_codes(
+            self.eta, self.nu, self.diag, self.ctrl, self.bank.tau_max, self.max_dist,
+            self._max_pitch, code,
+        )  # fmt: skip
         return code
 
 

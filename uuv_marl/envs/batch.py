@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, build_observations
-from uuv_marl.envs.reward import EXTRA_NAMES, N_TERMS, TERM_NAMES, compute_rewards, weight_vector
+from uuv_marl.envs.reward import EXTRA_NAMES, TERM_NAMES, weight_vector
+from uuv_marl.kernel import env_buffers
 from uuv_marl.residual import MODES, TAU_MAX
 from uuv_marl.scenario import Scenario, load_scenario
 from uuv_marl.sim import F_OK, FAILURES, BatchSim
@@ -56,16 +57,19 @@ class BatchEnv:
         self.w = weight_vector(sc.reward)
         self.failure_penalty = float(sc.episode.failure_penalty)
         B, N = self.B, self.N
-        self.obs = np.zeros((B, N, OBS_DIM))
-        self.prev_action = np.zeros((B, N, 3))
+        bufs = env_buffers(B, N)
+        self.obs = bufs["obs"]  # (B, N, OBS_DIM)
+        self.prev_action = bufs["prev_act"]  # (B, N, 3)
         self.action = np.zeros((B, N, 3))
-        self.reward = np.zeros((B, N))
-        self.terms = np.zeros((B, N, N_TERMS))
-        self.extra = np.zeros((B, N, len(EXTRA_NAMES)))
-        self.failure = np.zeros((B, N), dtype=np.int64)
-        self.terminated = np.zeros(B, dtype=bool)
-        self.truncated = np.zeros(B, dtype=bool)
+        self.reward = bufs["reward"]  # (B, N)
+        self.terms = bufs["terms"]  # (B, N, N_TERMS)
+        self.extra = bufs["extra"]  # (B, N, len(EXTRA_NAMES))
+        self.failure = bufs["failure"]  # (B, N) int64
+        self.terminated = bufs["terminated"]  # (B,) bool
+        self.truncated = bufs["truncated"]  # (B,) bool
         self._all = np.ones(B, dtype=np.bool_)
+        # one fused kernel call per step fills all of the above (uuv_marl.kernel)
+        self.sim._attach_env(self.w, self.n_steps, self.failure_penalty, bufs)
 
     # ------------------------------------------------------------------
     def _observe(self, active) -> None:
@@ -81,12 +85,11 @@ class BatchEnv:
         active = self._all if envs is None else np.zeros(self.B, dtype=np.bool_)
         if envs is not None:
             active[envs] = True
-        self.sim.reset(rng, active)
         self.prev_action[active] = 0.0
         self.failure[active] = F_OK
         self.terminated[active] = False
         self.truncated[active] = False
-        self._observe(active)
+        self.sim._reset(rng, active, True)  # also fills obs of the reset environments
         return self.obs
 
     def step(self, rng: np.random.Generator, action: np.ndarray | None = None):
@@ -96,27 +99,12 @@ class BatchEnv:
         (B, N), (B,), (B,), (B, N).  The arrays are reused between calls; copy them if you
         keep them.  Reset finished environments yourself (the VecEnv does it for you).
         """
-        if action is None or self.mode == "reference":
-            self.action[...] = 0.0
-            act = None
+        mode = self.mode
+        if action is None or mode == "reference":
+            self.sim._advance(rng, self.action, False, MODES[mode], True)
         else:
-            np.clip(action, -1.0, 1.0, out=self.action)
-            act = self.action
-        s = self.sim
-        s.step(rng, act, self.mode)
-        compute_rewards(
-            s.eta, s.nu, s.diag, s.ctrl, s.G, s.A, s.deg, s.bank.breaks, s.bank.kinds,
-            s.bank.coef, s.bank.nseg, s.tau, s.tau_max, s.tau_lim, self.w, s.dt, self._all,
-            self.reward, self.terms, self.extra,
-        )  # fmt: skip
-        self.prev_action[...] = self.action
-        self.failure[...] = s.failures()
-        self.terminated[...] = (self.failure != F_OK).any(axis=1)
-        self.truncated[...] = (s.steps >= self.n_steps) & ~self.terminated
-        if self.terminated.any():
-            remaining = (self.n_steps - s.steps[self.terminated]).clip(0) + 1
-            self.reward[self.terminated] -= (self.failure_penalty * remaining)[:, None]
-        self._observe(self._all)
+            np.copyto(self.action, action)  # clipped to [-1, 1] in the kernel
+            self.sim._advance(rng, self.action, True, MODES[mode], True)
         return self.obs, self.reward, self.terminated, self.truncated, self.failure
 
     # ------------------------------------------------------------------

@@ -56,6 +56,72 @@ def _put(o, k, x):
     o[k] = min(max(x, -OBS_CLIP), OBS_CLIP)
 
 
+@njit(cache=True, inline="always")
+def vehicle_observation(
+    b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br, kd, cf, ns,
+    tau_ref, tau_max, prev_act, tfrac_b, out,
+):  # fmt: skip
+    """Fill ``out[b, i]`` (OBS_DIM,) for vehicle ``i`` of environment ``b``; see module table."""
+    N = eta.shape[1]
+    o = out[b, i]
+    d = D[b, i]
+    n = nu[b, i]
+    if use_noise:
+        mu = n[0] + sigma[5] * noise[b, i, 5]
+        mv = n[1] + sigma[6] * noise[b, i, 6]
+        mw = n[2] + sigma[7] * noise[b, i, 7]
+        mq = n[3] + sigma[8] * noise[b, i, 8]
+        mr = n[4] + sigma[9] * noise[b, i, 9]
+    else:
+        mu, mv, mw, mq, mr = n[0], n[1], n[2], n[3], n[4]
+    _put(o, 0, d[L.D_X1] / 10.0)
+    _put(o, 1, d[L.D_Y1] / 10.0)
+    _put(o, 2, d[L.D_Z1] / 10.0)
+    _put(o, 3, math.sin(d[L.D_PSIE]))
+    _put(o, 4, math.cos(d[L.D_PSIE]))
+    _put(o, 5, math.sin(d[L.D_THE]))
+    _put(o, 6, math.cos(d[L.D_THE]))
+    _put(o, 7, mu - G[i, L.V_D])
+    _put(o, 8, mv / 0.5)
+    _put(o, 9, mw / 0.5)
+    _put(o, 10, mq / 0.2)
+    _put(o, 11, mr / 0.2)
+    _put(o, 12, math.sqrt(mu * mu + mv * mv + mw * mw) - d[L.D_VBARD])
+    tau0 = d[L.D_TAU]
+    pe = path_eval(br[i], kd[i], cf[i], ns[i], tau0)
+    g0 = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
+    sp = max(g0[4], 1e-9)
+    for m in range(3):
+        ahead = 0.0 if m == 0 else (10.0 if m == 1 else 30.0)
+        if m == 0:
+            c1, c2 = g0[2], g0[3]
+        else:
+            pa = path_eval(br[i], kd[i], cf[i], ns[i], tau0 + ahead / sp)
+            ga = path_geometry(pa[3], pa[4], pa[5], pa[6], pa[7], pa[8])
+            c1, c2 = ga[2], ga[3]
+        _put(o, 13 + 2 * m, 20.0 * c1)
+        _put(o, 14 + 2 * m, 20.0 * c2)
+    _put(o, 19, ce[b, i] / 10.0)
+    gi = C[b, i, L.C_S] / G[i, L.ELL]
+    lo = math.inf
+    hi = -math.inf
+    for j in range(N):
+        if A[i, j] != 0.0:
+            gj = recv[b, i, j] if use_recv else C[b, j, L.C_S] / G[j, L.ELL]
+            dg = gi - gj
+            lo = min(lo, dg)
+            hi = max(hi, dg)
+    if lo > hi:
+        lo = 0.0
+        hi = 0.0
+    _put(o, 20, lo / 10.0)
+    _put(o, 21, hi / 10.0)
+    for j in range(3):
+        _put(o, 22 + j, tau_ref[b, i, j] / tau_max[j])
+        _put(o, 25 + j, prev_act[b, i, j])
+    _put(o, 28, tfrac_b)
+
+
 @njit(cache=True, parallel=True)
 def build_observations(
     eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br, kd, cf, ns,
@@ -68,60 +134,7 @@ def build_observations(
         if not active[b]:
             continue
         for i in range(N):
-            o = out[b, i]
-            d = D[b, i]
-            n = nu[b, i]
-            if use_noise:
-                mu = n[0] + sigma[5] * noise[b, i, 5]
-                mv = n[1] + sigma[6] * noise[b, i, 6]
-                mw = n[2] + sigma[7] * noise[b, i, 7]
-                mq = n[3] + sigma[8] * noise[b, i, 8]
-                mr = n[4] + sigma[9] * noise[b, i, 9]
-            else:
-                mu, mv, mw, mq, mr = n[0], n[1], n[2], n[3], n[4]
-            _put(o, 0, d[L.D_X1] / 10.0)
-            _put(o, 1, d[L.D_Y1] / 10.0)
-            _put(o, 2, d[L.D_Z1] / 10.0)
-            _put(o, 3, math.sin(d[L.D_PSIE]))
-            _put(o, 4, math.cos(d[L.D_PSIE]))
-            _put(o, 5, math.sin(d[L.D_THE]))
-            _put(o, 6, math.cos(d[L.D_THE]))
-            _put(o, 7, mu - G[i, L.V_D])
-            _put(o, 8, mv / 0.5)
-            _put(o, 9, mw / 0.5)
-            _put(o, 10, mq / 0.2)
-            _put(o, 11, mr / 0.2)
-            _put(o, 12, math.sqrt(mu * mu + mv * mv + mw * mw) - d[L.D_VBARD])
-            tau0 = d[L.D_TAU]
-            pe = path_eval(br[i], kd[i], cf[i], ns[i], tau0)
-            g0 = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
-            sp = max(g0[4], 1e-9)
-            for m in range(3):
-                ahead = 0.0 if m == 0 else (10.0 if m == 1 else 30.0)
-                if m == 0:
-                    c1, c2 = g0[2], g0[3]
-                else:
-                    pa = path_eval(br[i], kd[i], cf[i], ns[i], tau0 + ahead / sp)
-                    ga = path_geometry(pa[3], pa[4], pa[5], pa[6], pa[7], pa[8])
-                    c1, c2 = ga[2], ga[3]
-                _put(o, 13 + 2 * m, 20.0 * c1)
-                _put(o, 14 + 2 * m, 20.0 * c2)
-            _put(o, 19, ce[b, i] / 10.0)
-            gi = C[b, i, L.C_S] / G[i, L.ELL]
-            lo = math.inf
-            hi = -math.inf
-            for j in range(N):
-                if A[i, j] != 0.0:
-                    gj = recv[b, i, j] if use_recv else C[b, j, L.C_S] / G[j, L.ELL]
-                    dg = gi - gj
-                    lo = min(lo, dg)
-                    hi = max(hi, dg)
-            if lo > hi:
-                lo = 0.0
-                hi = 0.0
-            _put(o, 20, lo / 10.0)
-            _put(o, 21, hi / 10.0)
-            for j in range(3):
-                _put(o, 22 + j, tau_ref[b, i, j] / tau_max[j])
-                _put(o, 25 + j, prev_act[b, i, j])
-            _put(o, 28, tfrac[b])
+            vehicle_observation(
+                b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br, kd,
+                cf, ns, tau_ref, tau_max, prev_act, tfrac[b], out,
+            )  # fmt: skip

@@ -40,6 +40,52 @@ def weight_vector(weights) -> np.ndarray:
     return np.array([float(getattr(weights, k)) for k in TERM_NAMES])
 
 
+@njit(cache=True, inline="always")
+def vehicle_reward(
+    b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, tau_max, tau_lim, w, dt, reward, terms,
+    extra,
+):  # fmt: skip
+    """Reward, weighted terms and extras of vehicle ``i`` of environment ``b`` (see module)."""
+    N = eta.shape[1]
+    e = eta[b, i]
+    n = nu[b, i]
+    t = D[b, i, L.D_TAU]
+    pe = path_eval(br[i], kd[i], cf[i], ns[i], t)
+    g = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
+    x1, y1, z1, psi_e, th_e, beta, chi = frame_errors(
+        e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], pe[0], pe[1], pe[2], g[0], g[1]
+    )
+    gi = C[b, i, L.C_S] / G[i, L.ELL]
+    acc = 0.0
+    for j in range(N):
+        if A[i, j] != 0.0:
+            acc += C[b, j, L.C_S] / G[j, L.ELL]
+    cerr = gi - acc / deg[i] if deg[i] > 0.0 else 0.0
+    eff = 0.0
+    sat = 0.0
+    for j in range(3):
+        r = tau[b, i, j] / tau_max[j]
+        eff += r * r
+        if abs(tau[b, i, j]) >= tau_lim[j] * (1.0 - 1e-9):
+            sat = 1.0
+    vals = (y1 * y1, z1 * z1, x1 * x1, psi_e * psi_e, th_e * th_e, cerr * cerr, eff)
+    total = 0.0
+    for k in range(7):
+        v = w[k] * vals[k]
+        if not math.isfinite(v):
+            v = 1e6
+        terms[b, i, k] = -v
+        total += v
+    reward[b, i] = -total
+    extra[b, i, 0] = dt * (
+        abs(tau[b, i, 0] * n[0]) + abs(tau[b, i, 1] * n[3]) + abs(tau[b, i, 2] * n[4])
+    )
+    extra[b, i, 1] = sat
+    extra[b, i, 2] = x1
+    extra[b, i, 3] = y1
+    extra[b, i, 4] = z1
+
+
 @njit(cache=True, parallel=True)
 def compute_rewards(
     eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, tau_max, tau_lim, w, dt, active,
@@ -52,40 +98,7 @@ def compute_rewards(
         if not active[b]:
             continue
         for i in range(N):
-            e = eta[b, i]
-            n = nu[b, i]
-            t = D[b, i, L.D_TAU]
-            pe = path_eval(br[i], kd[i], cf[i], ns[i], t)
-            g = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
-            x1, y1, z1, psi_e, th_e, beta, chi = frame_errors(
-                e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], pe[0], pe[1], pe[2], g[0], g[1]
-            )
-            gi = C[b, i, L.C_S] / G[i, L.ELL]
-            acc = 0.0
-            for j in range(N):
-                if A[i, j] != 0.0:
-                    acc += C[b, j, L.C_S] / G[j, L.ELL]
-            cerr = gi - acc / deg[i] if deg[i] > 0.0 else 0.0
-            eff = 0.0
-            sat = 0.0
-            for j in range(3):
-                r = tau[b, i, j] / tau_max[j]
-                eff += r * r
-                if abs(tau[b, i, j]) >= tau_lim[j] * (1.0 - 1e-9):
-                    sat = 1.0
-            vals = (y1 * y1, z1 * z1, x1 * x1, psi_e * psi_e, th_e * th_e, cerr * cerr, eff)
-            total = 0.0
-            for k in range(7):
-                v = w[k] * vals[k]
-                if not math.isfinite(v):
-                    v = 1e6
-                terms[b, i, k] = -v
-                total += v
-            reward[b, i] = -total
-            extra[b, i, 0] = dt * (
-                abs(tau[b, i, 0] * n[0]) + abs(tau[b, i, 1] * n[3]) + abs(tau[b, i, 2] * n[4])
-            )
-            extra[b, i, 1] = sat
-            extra[b, i, 2] = x1
-            extra[b, i, 3] = y1
-            extra[b, i, 4] = z1
+            vehicle_reward(
+                b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, tau_max, tau_lim, w, dt,
+                reward, terms, extra,
+            )  # fmt: skip
