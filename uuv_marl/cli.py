@@ -77,6 +77,9 @@ COMMANDS: list[Command] = [
     Command(
         "tune", "search the analytic law's gains on training seeds", "uuv_marl.rl.tune:add_parser"
     ),
+    Command(
+        "bench", "measure env throughput vs MPE2/VMAS; JSON report", "uuv_marl.bench:add_parser"
+    ),
 ]
 
 

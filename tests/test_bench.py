@@ -1,0 +1,55 @@
+"""``uuv-marl bench --quick --json`` writes every key of the report (no timing assertions:
+speed is measured by the bench itself, not by the tests)."""
+
+from __future__ import annotations
+
+import json
+
+from uuv_marl.cli import main
+
+TOP_KEYS = (
+    "parallel_env_steps_per_s",
+    "batched_agent_steps_per_s",
+    "rk4_ceiling_vehicle_steps_per_s",
+    "ratio_vs_rk4_ceiling",
+    "ppo_env_share",
+    "first_reset_s",
+    "mpe2_env_steps_per_s",
+    "vmas_agent_steps_per_s",
+    "ratio_vs_mpe2",
+    "ratio_vs_vmas",
+    "machine",
+    "config",
+    "spread",
+    "targets",
+)
+
+
+def test_bench_quick_json(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--repeats", "1", "--json", str(out)]) in (0, None)
+    rep = json.loads(out.read_text())
+    for k in TOP_KEYS:
+        assert k in rep, k
+    sizes = [str(b) for b in rep["config"]["sizes"]]
+    for k in ("batched_agent_steps_per_s", "rk4_ceiling_vehicle_steps_per_s"):
+        assert list(rep[k]) == sizes
+        assert all(v > 0 for v in rep[k].values())
+    assert list(rep["ratio_vs_rk4_ceiling"]) == sizes
+    assert rep["parallel_env_steps_per_s"] > 0
+    assert 0.0 < rep["ppo_env_share"] < 1.0
+    assert rep["first_reset_s"] > 0
+    for k in ("cpu", "cores", "python", "numba"):
+        assert rep["machine"][k]
+    # the baselines are measured when the bench extra is installed, else null and said so
+    for theirs, ratio, pkg in (
+        ("mpe2_env_steps_per_s", "ratio_vs_mpe2", "mpe2"),
+        ("vmas_agent_steps_per_s", "ratio_vs_vmas", "vmas"),
+    ):
+        if rep[theirs] is None:
+            assert rep[ratio] is None and pkg in rep["note"]
+        else:
+            assert rep[theirs] > 0 and rep[ratio] > 0
+    s = rep["spread"]["parallel_env_steps_per_s"]
+    assert s["min"] <= s["median"] <= s["max"]
+    assert "parallel env" in capsys.readouterr().out

@@ -1,0 +1,526 @@
+"""``uuv-marl bench``: throughput of the environments, side by side with MPE2 and VMAS.
+
+Every figure is the median over ``--repeats`` timed repeats (spread: min, max and the
+interquartile range under ``"spread"``).  Actions are generated before the timed loops;
+``space.sample()`` is never called while timing.
+
+Keys of the JSON report (``--json OUT``):
+
+- ``parallel_env_steps_per_s``: PettingZoo parallel env (``uuv_marl.parallel_env``,
+  paper_v0, ``mode="residual"``, dict API, one env of 5 vehicles);
+- ``batched_agent_steps_per_s``: {B: vehicle-steps/s} through the SB3 VecEnv
+  (:class:`uuv_marl.rl.vec_env.UUVVecEnv`, paper_v0, reference controller included),
+  B ∈ {1, 64, 1024, 4096} batched environments × 5 vehicles;
+- ``rk4_ceiling_vehicle_steps_per_s``: {B: vehicle-steps/s} of the bare compiled RK4
+  (:func:`uuv_marl.dynamics.rk4_batch`, same model) at the same sizes, and
+  ``ratio_vs_rk4_ceiling`` {B: batched / ceiling};
+- ``ppo_env_share``: fraction of SB3 PPO ``learn()`` wall time spent in the VecEnv
+  (``reset`` + ``step_async`` + ``step_wait``) on paper_disturbed_v0 with the project's
+  PPO hyperparameters (``agents/hyperparams/ppo.yml``), for a short run;
+- ``first_reset_s``: wall time of a fresh ``python -c "import uuv_marl;
+  env = uuv_marl.parallel_env(); env.reset(seed=0)"`` (warm numba cache);
+- ``mpe2_env_steps_per_s`` (MPE2 ``simple_spread_v3``, N=5, parallel API) and
+  ``vmas_agent_steps_per_s`` (VMAS ``simple_spread``, 5 agents, 4096 envs, CPU), measured
+  in the same run when the ``bench`` extra is installed, with ``ratio_vs_mpe2`` and
+  ``ratio_vs_vmas``; null (and said so) when it is not.
+
+``--quick`` uses small sizes and short loops (for tests and smoke checks).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from typing import Any
+
+SIZES = (1, 64, 1024, 4096)
+QUICK_SIZES = (1, 16)
+VMAS_ENVS = 4096
+QUICK_VMAS_ENVS = 16
+N_AGENTS = 5
+
+#: Performance targets checked in the report's ``targets`` section.
+TARGETS = {
+    "ratio_vs_mpe2": 20.0,
+    "ratio_vs_vmas": 2.0,
+    "ratio_vs_rk4_ceiling": 0.30,
+    "ppo_env_share": 0.05,
+    "first_reset_s": 3.0,
+}
+
+
+# --------------------------------------------------------------------------- helpers
+_T0 = time.perf_counter()
+
+
+def _log(msg: str) -> None:
+    print(f"[bench {time.perf_counter() - _T0:6.1f}s] {msg}", file=sys.stderr, flush=True)
+
+
+def _stats(values) -> dict[str, float]:
+    import numpy as np
+
+    v = np.asarray(values, dtype=float)
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    return {
+        "median": float(med),
+        "min": float(v.min()),
+        "max": float(v.max()),
+        "q1": float(q1),
+        "q3": float(q3),
+        "n": int(v.size),
+    }
+
+
+def _rate(step, work_per_step: float, repeats: int, min_time: float, min_steps: int = 3):
+    """Run ``step(k)`` repeatedly; each repeat lasts ≥ ``min_time`` s.  Returns the
+    per-repeat rates (work units per second)."""
+    rates = []
+    k = 0
+    for _ in range(repeats):
+        n = 0
+        t0 = time.perf_counter()
+        while True:
+            step(k)
+            k += 1
+            n += 1
+            el = time.perf_counter() - t0
+            if n >= min_steps and el >= min_time:
+                break
+        rates.append(n * work_per_step / el)
+    return rates
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _version(mod: str) -> str | None:
+    from importlib import metadata
+
+    try:
+        return metadata.version(mod)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def machine_info() -> dict[str, Any]:
+    import numba
+
+    try:
+        affinity = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        affinity = os.cpu_count()
+    info = {
+        "cpu": _cpu_model(),
+        "cores": os.cpu_count(),
+        "cores_available": affinity,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numba": numba.__version__,
+        "numba_threads": numba.config.NUMBA_NUM_THREADS,
+        "OMP_WAIT_POLICY": os.environ.get("OMP_WAIT_POLICY"),
+    }
+    for pkg in ("numpy", "torch", "stable-baselines3", "pettingzoo", "mpe2", "vmas"):
+        info[pkg] = _version(pkg)
+    try:
+        info["load_average_1min"] = os.getloadavg()[0]
+    except OSError:  # pragma: no cover
+        info["load_average_1min"] = None
+    return info
+
+
+# --------------------------------------------------------------------------- uuv-marl
+def bench_parallel_env(repeats: int, min_time: float) -> list[float]:
+    import numpy as np
+
+    import uuv_marl
+
+    env = uuv_marl.parallel_env("paper_v0", mode="residual")
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = [
+        {a: rng.uniform(-0.05, 0.05, 3).astype(np.float32) for a in env.possible_agents}
+        for _ in range(64)
+    ]
+
+    def step(k):
+        if not env.agents:
+            env.reset()
+        env.step(acts[k & 63])
+
+    for k in range(200):  # warm-up (compilation / cache loading)
+        step(k)
+    return _rate(step, 1.0, repeats, min_time)
+
+
+def bench_batched(B: int, repeats: int, min_time: float) -> list[float]:
+    import numpy as np
+
+    from uuv_marl.rl.vec_env import UUVVecEnv
+
+    venv = UUVVecEnv("paper_v0", n_envs=B, mode="residual", seed=0)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-0.05, 0.05, (8, venv.num_envs, 3)).astype(np.float32)
+
+    def step(k):
+        venv.step_async(acts[k & 7])
+        venv.step_wait()
+
+    for k in range(3):
+        step(k)
+    return _rate(step, float(venv.num_envs), repeats, min_time)
+
+
+def bench_rk4(B: int, repeats: int, min_time: float) -> list[float]:
+    import numpy as np
+
+    from uuv_marl.dynamics import rk4_batch
+    from uuv_marl.sim import BatchSim
+
+    sim = BatchSim("paper_v0", B)
+    sim.reset(np.random.default_rng(0))
+    eta, nu = sim.eta.copy(), sim.nu.copy()
+    tau = np.ascontiguousarray(np.broadcast_to([300.0, 0.0, 0.0], (B, sim.N, 3)))
+    P, cur, lim, dt = sim.Pplant, sim.cur, sim.tau_lim, sim.dt
+
+    def step(k):
+        rk4_batch(eta, nu, tau, P, cur, lim, dt)
+
+    for k in range(3):
+        step(k)
+    return _rate(step, float(B * sim.N), repeats, min_time)
+
+
+def bench_ppo_share(quick: bool) -> dict[str, Any]:
+    """Fraction of PPO ``learn()`` wall time spent inside the VecEnv."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from uuv_marl.rl.vec_env import UUVVecEnv
+
+    scenario = "paper_disturbed_v0"
+    hp: dict[str, Any] = {}
+    try:  # the project's PPO hyperparameters, as `uuv-marl train` uses them
+        from uuv_marl.rl import train as T
+
+        hp = T.load_hyperparams(os.path.join(T.DEFAULT_HP_DIR, "ppo.yml"), scenario)
+    except Exception as exc:  # pragma: no cover - depends on the rl module
+        _log(f"ppo: could not load agents/hyperparams/ppo.yml ({exc}); using SB3 defaults")
+    B = int(hp.get("n_envs", 16))
+    n_steps = 32 if quick else int(hp.get("n_steps", 256))
+    batch_size = int(hp.get("batch_size", 4096))
+    n_epochs = int(hp.get("n_epochs", 5))
+    pk = hp.get("policy_kwargs") or {}
+    policy_kwargs: dict[str, Any] = {}
+    try:
+        from uuv_marl.rl.policies import build_policy_kwargs
+
+        policy_kwargs = build_policy_kwargs(pk)
+    except Exception:  # pragma: no cover
+        policy_kwargs = {}
+    torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)))
+    venv = UUVVecEnv(scenario, n_envs=B, mode="residual", seed=0)
+    venv.seed(0)
+    spent = [0.0]
+
+    def timed(fn):
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[0] += time.perf_counter() - t0
+
+        return wrapper
+
+    for name in ("reset", "step_async", "step_wait"):
+        setattr(venv, name, timed(getattr(venv, name)))
+    env = VecNormalize(VecMonitor(venv), norm_obs=True, norm_reward=True)
+    rollout = n_steps * venv.num_envs
+    model = PPO(
+        "MlpPolicy",
+        env,
+        n_steps=n_steps,
+        batch_size=min(batch_size, rollout),
+        n_epochs=n_epochs,
+        gamma=float(hp.get("gamma", 0.99)),
+        policy_kwargs=policy_kwargs,
+        seed=0,
+        device="cpu",
+        verbose=0,
+    )
+    rollouts = 1 if quick else 2
+    spent[0] = 0.0
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=rollouts * rollout)
+    wall = time.perf_counter() - t0
+    env.close()
+    return {
+        "share": spent[0] / wall,
+        "env_s": spent[0],
+        "learn_s": wall,
+        "n_envs": B,
+        "sub_envs": venv.num_envs,
+        "n_steps": n_steps,
+        "timesteps": rollouts * rollout,
+    }
+
+
+def bench_first_reset(repeats: int) -> list[float]:
+    code = "import uuv_marl; env = uuv_marl.parallel_env(); env.reset(seed=0)"
+    env = dict(os.environ)
+    env.pop("NUMBA_DISABLE_JIT", None)
+    times = []
+    for k in range(repeats + 1):  # the first run warms the numba cache
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True, env=env)
+        dt = time.perf_counter() - t0
+        if k > 0:
+            times.append(dt)
+    return times
+
+
+# --------------------------------------------------------------------------- baselines
+def bench_mpe2(repeats: int, min_time: float) -> list[float] | None:
+    try:
+        from mpe2 import simple_spread_v3
+    except ImportError:
+        return None
+    import numpy as np
+
+    env = simple_spread_v3.parallel_env(N=N_AGENTS, max_cycles=10**9, continuous_actions=False)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = [{a: int(rng.integers(0, 5)) for a in env.possible_agents} for _ in range(64)]
+
+    def step(k):
+        if not env.agents:
+            env.reset()
+        env.step(acts[k & 63])
+
+    for k in range(50):
+        step(k)
+    return _rate(step, 1.0, repeats, min_time)
+
+
+def bench_vmas(num_envs: int, repeats: int, min_time: float) -> list[float] | None:
+    try:
+        import torch
+        import vmas
+    except ImportError:
+        return None
+    env = vmas.make_env(
+        scenario="simple_spread",
+        num_envs=num_envs,
+        device="cpu",
+        continuous_actions=True,
+        n_agents=N_AGENTS,
+        seed=0,
+    )
+    env.reset()
+    g = torch.Generator().manual_seed(0)
+    acts = [
+        [torch.rand((num_envs, 2), generator=g) * 2.0 - 1.0 for _ in range(N_AGENTS)]
+        for _ in range(8)
+    ]
+
+    def step(k):
+        env.step(acts[k & 7])
+
+    for k in range(3):
+        step(k)
+    return _rate(step, float(num_envs * N_AGENTS), repeats, min_time)
+
+
+# --------------------------------------------------------------------------- driver
+def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]:
+    """Run every measurement; returns the report dict (see module docstring)."""
+    # SB3's torch and numba each run an OpenMP pool on the same cores: busy-waiting pools
+    # starve each other (see uuv_marl.rl).  Must be set before either pool starts.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    R = int(repeats if repeats is not None else (3 if quick else 5))
+    if R < 1:
+        raise ValueError(f"--repeats: must be >= 1, got {R}")
+    sizes = QUICK_SIZES if quick else SIZES
+    vmas_envs = QUICK_VMAS_ENVS if quick else VMAS_ENVS
+    t_rep = 0.05 if quick else 1.0
+    t_start = time.perf_counter()
+    rep: dict[str, Any] = {
+        "command": "uuv-marl bench" + (" --quick" if quick else "") + f" --repeats {R}",
+        "machine": machine_info(),
+        "config": {
+            "quick": quick,
+            "repeats": R,
+            "min_seconds_per_repeat": t_rep,
+            "sizes": list(sizes),
+            "n_vehicles": N_AGENTS,
+            "vmas_num_envs": vmas_envs,
+        },
+    }
+    spread: dict[str, Any] = {}
+
+    _log("PettingZoo parallel env (paper_v0, residual, dict API) ...")
+    s = _stats(bench_parallel_env(R, t_rep))
+    rep["parallel_env_steps_per_s"] = s["median"]
+    rep["parallel_env_us_per_step"] = 1e6 / s["median"]
+    spread["parallel_env_steps_per_s"] = s
+    _log(f"  {s['median']:.0f} env-steps/s ({1e6 / s['median']:.1f} us/step)")
+
+    rep["batched_agent_steps_per_s"] = {}
+    rep["rk4_ceiling_vehicle_steps_per_s"] = {}
+    rep["ratio_vs_rk4_ceiling"] = {}
+    spread["batched_agent_steps_per_s"] = {}
+    spread["rk4_ceiling_vehicle_steps_per_s"] = {}
+    for B in sizes:
+        _log(f"SB3 VecEnv, {B} envs x {N_AGENTS} vehicles ...")
+        sb = _stats(bench_batched(B, R, t_rep))
+        _log(f"  {sb['median']:.3g} agent-steps/s; bare RK4 ceiling ...")
+        sr = _stats(bench_rk4(B, R, t_rep))
+        key = str(B)
+        rep["batched_agent_steps_per_s"][key] = sb["median"]
+        rep["rk4_ceiling_vehicle_steps_per_s"][key] = sr["median"]
+        rep["ratio_vs_rk4_ceiling"][key] = sb["median"] / sr["median"]
+        spread["batched_agent_steps_per_s"][key] = sb
+        spread["rk4_ceiling_vehicle_steps_per_s"][key] = sr
+        _log(f"  {sr['median']:.3g} vehicle-steps/s (ratio {sb['median'] / sr['median']:.2f})")
+
+    _log("SB3 PPO on paper_disturbed_v0 (env share of learn() wall time) ...")
+    ppo = bench_ppo_share(quick)
+    rep["ppo_env_share"] = ppo["share"]
+    rep["ppo"] = ppo
+    _log(f"  env {ppo['env_s']:.2f} s of {ppo['learn_s']:.2f} s = {ppo['share']:.1%}")
+
+    _log("first reset in a fresh process (warm cache) ...")
+    sf = _stats(bench_first_reset(1 if quick else R))
+    rep["first_reset_s"] = sf["median"]
+    spread["first_reset_s"] = sf
+    _log(f"  {sf['median']:.2f} s")
+
+    missing = []
+    _log("MPE2 simple_spread_v3 (N=5) ...")
+    m = bench_mpe2(R, t_rep)
+    if m is None:
+        missing.append("mpe2")
+        rep["mpe2_env_steps_per_s"] = None
+    else:
+        sm = _stats(m)
+        rep["mpe2_env_steps_per_s"] = sm["median"]
+        spread["mpe2_env_steps_per_s"] = sm
+        _log(f"  {sm['median']:.0f} env-steps/s")
+    _log(f"VMAS simple_spread (5 agents, {vmas_envs} envs, CPU) ...")
+    v = bench_vmas(vmas_envs, R, t_rep)
+    if v is None:
+        missing.append("vmas")
+        rep["vmas_agent_steps_per_s"] = None
+    else:
+        sv = _stats(v)
+        rep["vmas_agent_steps_per_s"] = sv["median"]
+        spread["vmas_agent_steps_per_s"] = sv
+        _log(f"  {sv['median']:.3g} agent-steps/s")
+    if missing:
+        msg = (
+            f"{' and '.join(missing)} not installed (pip install 'uuv-marl[bench]'): "
+            "the corresponding ratios are null"
+        )
+        _log(msg)
+        rep["note"] = msg
+    mp = rep["mpe2_env_steps_per_s"]
+    vm = rep["vmas_agent_steps_per_s"]
+    rep["ratio_vs_mpe2"] = None if mp is None else rep["parallel_env_steps_per_s"] / mp
+    # VMAS is compared with the same number of environments (the largest size measured)
+    big = str(max(sizes))
+    rep["ratio_vs_vmas_at"] = int(big)
+    rep["ratio_vs_vmas"] = None if vm is None else rep["batched_agent_steps_per_s"][big] / vm
+    rep["spread"] = spread
+    rep["targets"] = _targets(rep, big)
+    rep["elapsed_s"] = time.perf_counter() - t_start
+    rep["machine"]["load_average_1min_end"] = os.getloadavg()[0]
+    return rep
+
+
+def _targets(rep: dict, big: str) -> dict[str, Any]:
+    def entry(value, target, higher=True):
+        met = None if value is None else (value >= target if higher else value <= target)
+        return {"value": value, "target": target, "met": met}
+
+    return {
+        "parallel_env_vs_mpe2": entry(rep["ratio_vs_mpe2"], TARGETS["ratio_vs_mpe2"]),
+        "batched_vs_vmas": entry(rep["ratio_vs_vmas"], TARGETS["ratio_vs_vmas"]),
+        "batched_vs_rk4_ceiling": entry(
+            rep["ratio_vs_rk4_ceiling"][big], TARGETS["ratio_vs_rk4_ceiling"]
+        ),
+        "ppo_env_share": entry(rep["ppo_env_share"], TARGETS["ppo_env_share"], higher=False),
+        "first_reset_s": entry(rep["first_reset_s"], TARGETS["first_reset_s"], higher=False),
+    }
+
+
+def _summary(rep: dict) -> str:
+    def f(x, fmt="{:.3g}"):
+        return "n/a" if x is None else fmt.format(x)
+
+    lines = [
+        f"machine: {rep['machine']['cpu']}, {rep['machine']['cores']} cores, "
+        f"python {rep['machine']['python']}, numba {rep['machine']['numba']}",
+        f"parallel env (PettingZoo, B=1): {f(rep['parallel_env_steps_per_s'], '{:.0f}')} "
+        f"env-steps/s; MPE2 {f(rep['mpe2_env_steps_per_s'], '{:.0f}')}; "
+        f"ratio {f(rep['ratio_vs_mpe2'], '{:.1f}')}x",
+    ]
+    for B, v in rep["batched_agent_steps_per_s"].items():
+        lines.append(
+            f"VecEnv B={B:>5}: {v:.3g} agent-steps/s; RK4 ceiling "
+            f"{rep['rk4_ceiling_vehicle_steps_per_s'][B]:.3g}; "
+            f"ratio {rep['ratio_vs_rk4_ceiling'][B]:.2f}"
+        )
+    lines += [
+        f"VMAS ({rep['config']['vmas_num_envs']} envs): "
+        f"{f(rep['vmas_agent_steps_per_s'])} agent-steps/s; "
+        f"ratio {f(rep['ratio_vs_vmas'], '{:.2f}')}x",
+        f"PPO env share: {rep['ppo_env_share']:.1%}; first reset: {rep['first_reset_s']:.2f} s",
+    ]
+    for name, t in rep["targets"].items():
+        met = {True: "met", False: "MISSED", None: "n/a"}[t["met"]]
+        lines.append(f"target {name}: {f(t['value'])} vs {t['target']} -> {met}")
+    return "\n".join(lines)
+
+
+def _run(args: argparse.Namespace) -> int:
+    rep = run_bench(quick=args.quick, repeats=args.repeats)
+    if args.json:
+        d = os.path.dirname(os.path.abspath(args.json))
+        os.makedirs(d, exist_ok=True)
+        with open(args.json, "w") as fh:
+            json.dump(rep, fh, indent=2)
+            fh.write("\n")
+        _log(f"wrote {args.json}")
+    print(_summary(rep))
+    return 0
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "bench",
+        help="measure env throughput (PettingZoo, SB3 VecEnv, RK4 ceiling, PPO share) vs MPE2/VMAS",
+        description=(__doc__ or "").split("\n\n")[0],
+    )
+    p.add_argument("--json", metavar="OUT", help="write the full report as JSON to OUT")
+    p.add_argument("--quick", action="store_true", help="small sizes and short loops")
+    p.add_argument(
+        "--repeats", type=int, default=None, metavar="R", help="timed repeats (default 5; 3 quick)"
+    )
+    p.set_defaults(handler=_run)
+    return p
