@@ -15,7 +15,8 @@ Metrics per policy (means over episodes; each episode averages over its N vehicl
   (``BatchEnv.extra``) over the steps the episode lasted;
 - ``rms_spacing_m``: RMS over time of max_ij |γ_i − γ_j|;
 - ``energy_J``: mechanical control work per vehicle and episode;
-- ``saturation_frac``: fraction of (vehicle, step) samples with a saturated actuator;
+- ``saturation_frac``: fraction of (vehicle, step) samples with an actuator within 0.1 % of
+  its limit;
 - ``failure_rate``: fraction of episodes that terminated by a failure.
 """
 
@@ -41,6 +42,7 @@ __all__ = [
 ]
 
 STEP_SALT = 0x5EED
+SAT_TOL = 1e-3
 METRIC_KEYS = (
     "mean_cost",
     "std_cost",
@@ -100,6 +102,9 @@ def run_episodes(
     energy = np.zeros(B)
     sat = np.zeros(B)
     causes: list[str] = [""] * B
+    # saturated: a component within 0.1 % of its limit (the reward module's exact-limit flag
+    # flips on sub-newton residuals when τ_ref itself sits on the limit)
+    sat_lim = (1.0 - SAT_TOL) * env.sim.tau_lim
     tr_y = np.full(T, np.nan) if traces else None
     tr_z = np.full(T, np.nan) if traces else None
     for t in range(T):
@@ -119,7 +124,8 @@ def run_episodes(
         sp = g.max(axis=1) - g.min(axis=1)
         sq_sp[a] += sp[a] ** 2
         energy[a] += env.extra[a, :, 0].mean(axis=1)
-        sat[a] += env.extra[a, :, 1].mean(axis=1)
+        satd = (np.abs(env.sim.tau) >= sat_lim).any(axis=2)
+        sat[a] += satd[a].mean(axis=1)
         n[a] += 1
         if traces:
             tr_y[t] = np.abs(y1[a]).mean()
