@@ -1,0 +1,39 @@
+# PPO hyperparameters for `uuv-marl train --algo ppo` (rl-zoo style).
+# `default:` applies to every scenario; a block named after a scenario updates it.
+# Project keys (not SB3 arguments): n_timesteps, n_envs (batched envs B; SB3 sees B*N
+# sub-envs, one per vehicle, one shared policy), alpha (residual scale), mode,
+# normalize (VecNormalize kwargs or false), critic_warmup_steps, eval_freq, eval_episodes,
+# eval_seed0, checkpoint_freq, zero_init. Everything else goes to PPO(...).
+# `lin_<x>`: linear decay from x to 0 (rl-zoo).
+default:
+  policy: MlpPolicy
+  n_timesteps: 2000000
+  n_envs: 16
+  alpha: 1.0
+  mode: residual
+  zero_init: true
+  # clip_reward is large on purpose: the failure penalty (penalty x remaining steps, one
+  # step) must not be clipped away by VecNormalize (with 10 it was, and vehicles flipped).
+  normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 100.0}
+  critic_warmup_steps: 0
+  eval_freq: 1000000
+  eval_episodes: 24
+  eval_seed0: 10000
+  checkpoint_freq: 2000000
+  n_steps: 256
+  batch_size: 4096
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs:
+    log_std_init: -1.0
+    activation_fn: tanh
+    net_arch: {pi: [64, 64], vf: [128, 128]}
+
+paper_disturbed_v0:
+  n_timesteps: 30000000
