@@ -132,3 +132,15 @@ def test_vecnormalize_vecmonitor():
     assert infos[0]["episode"]["l"] == v.env.n_steps
     assert all(np.isfinite(i["terminal_observation"]).all() for i in infos)
     assert np.isfinite(obs).all() and np.isfinite(rew).all()
+
+
+def test_action_penalty_shapes_reward_only():
+    a = np.full((10, 3), 0.5, dtype=np.float32)
+    v0 = UUVVecEnv("paper_v0", n_envs=2, seed=0)
+    v1 = UUVVecEnv("paper_v0", n_envs=2, seed=0, action_penalty=2.0)
+    v0.reset()
+    v1.reset()
+    _, r0, _, _ = v0.step(a)
+    _, r1, _, _ = v1.step(a)
+    np.testing.assert_allclose(r0 - r1, 2.0 * 0.75, rtol=1e-5)
+    np.testing.assert_array_equal(v0.env.terms, v1.env.terms)

@@ -9,7 +9,8 @@ Hyperparameters come from ``agents/hyperparams/<algo>.yml`` in the rl-zoo style:
 ``default:`` block updated by the block named after the scenario.  Project keys (not
 passed to SB3): ``n_timesteps``, ``n_envs``, ``policy``, ``alpha``, ``mode``,
 ``normalize`` (bool or VecNormalize kwargs), ``critic_warmup_steps``, ``eval_freq``,
-``eval_episodes``, ``eval_seed0``, ``checkpoint_freq``.  ``learning_rate`` and
+``eval_episodes``, ``eval_seed0``, ``checkpoint_freq``, ``base_gains``, ``action_penalty``
+(training-only reward shaping −w·Σa², see :class:`~uuv_marl.rl.vec_env.UUVVecEnv`).  ``learning_rate`` and
 ``clip_range`` accept rl-zoo ``lin_<x>`` strings (linear decay from x to 0).
 
 Model selection: every ``eval_freq`` steps the deterministic policy runs one batched
@@ -48,6 +49,7 @@ PROJECT_KEYS = (
     "checkpoint_freq",
     "zero_init",
     "base_gains",
+    "action_penalty",
 )
 DEFAULT_HP_DIR = os.path.join("agents", "hyperparams")
 
@@ -364,8 +366,17 @@ def train(
             json.dump(gains_data, f, indent=1)
     torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)))
 
+    action_penalty = float(hp.get("action_penalty", 0.0))
+    hp_used["action_penalty"] = action_penalty
     venv = UUVVecEnv(
-        sc, n_envs=B, mode=mode, alpha=alpha, gains=gains, seed=seed, overrides=overrides
+        sc,
+        n_envs=B,
+        mode=mode,
+        alpha=alpha,
+        gains=gains,
+        seed=seed,
+        overrides=overrides,
+        action_penalty=action_penalty,
     )
     venv.seed(seed)
     env = VecMonitor(venv)

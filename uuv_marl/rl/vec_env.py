@@ -19,6 +19,11 @@ Rewards
     Per vehicle, the negative weighted cost of :mod:`uuv_marl.envs.reward`; a failure
     additionally costs ``episode.failure_penalty`` per remaining step.
 
+Training-only shaping
+    ``action_penalty`` w > 0 subtracts w·Σ a_j² (clipped action) from each vehicle's
+    reward, pulling the residual towards 0 where it does not pay (steady state).  It is not
+    part of the scenario's cost: evaluation and model selection use the scenario reward.
+
 Episode End
     A vehicle's episode ends with its environment's: if any vehicle of environment b
     fails, all N sub-environments ``b·N … b·N+N−1`` are done (``TimeLimit.truncated``
@@ -77,6 +82,7 @@ class UUVVecEnv(VecEnv):
         seed: int | None = None,
         overrides: dict | None = None,
         render_mode: str | None = None,
+        action_penalty: float = 0.0,
     ):
         self.env = BatchEnv(
             scenario,
@@ -91,6 +97,7 @@ class UUVVecEnv(VecEnv):
         self.scenario = self.env.scenario
         self.mode = mode
         self.render_mode = render_mode
+        self.action_penalty = float(action_penalty)
         obs_space = gym.spaces.Box(
             -self.env.obs_clip, self.env.obs_clip, (self.env.obs_dim,), np.float32
         )
@@ -102,6 +109,7 @@ class UUVVecEnv(VecEnv):
         self._actions = np.zeros((self.B, self.N, 3))
         self._ep_terms = np.zeros((self.B, self.N, len(TERM_NAMES)))
         self._ep_energy = np.zeros((self.B, self.N))
+        self._ep_apen = np.zeros((self.B, self.N))
         self._obs = np.zeros((self.num_envs, self.env.obs_dim), dtype=np.float32)
         self._rew = np.zeros(self.num_envs, dtype=np.float32)
         self._dones = np.zeros(self.num_envs, dtype=bool)
@@ -131,6 +139,7 @@ class UUVVecEnv(VecEnv):
         self.env.reset(self._rng)
         self._ep_terms[...] = 0.0
         self._ep_energy[...] = 0.0
+        self._ep_apen[...] = 0.0
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return self._flat_obs().copy()
 
@@ -164,6 +173,10 @@ class UUVVecEnv(VecEnv):
         self._ep_terms -= env.terms
         self._ep_energy += env.extra[:, :, 0]
         np.copyto(self._rew, reward.reshape(-1), casting="unsafe")
+        if self.action_penalty > 0.0:
+            pen = self.action_penalty * np.square(env.action).sum(axis=2)
+            self._rew -= pen.reshape(-1)
+            self._ep_apen += pen
         done_b = terminated | truncated
         obs = self._flat_obs()
         infos: list[dict] = [{} for _ in range(self.num_envs)]
@@ -181,10 +194,12 @@ class UUVVecEnv(VecEnv):
                             zip(TERM_NAMES, self._ep_terms[b, i].tolist(), strict=True)
                         ),
                         "energy_J": float(self._ep_energy[b, i]),
+                        "action_penalty": float(self._ep_apen[b, i]),
                         "failure": causes[i],
                     }
             self._ep_terms[done_b] = 0.0
             self._ep_energy[done_b] = 0.0
+            self._ep_apen[done_b] = 0.0
             env.reset(self._rng, done_b)
             obs = self._flat_obs()
         else:
