@@ -1,24 +1,23 @@
-"""The fused, compiled batch step: composition → RK4 → measurement → controller → env.
+"""The fused, compiled batch step: disturbance processes → composition → RK4 → controller.
 
 One call advances every (environment, vehicle) pair by one 20 Hz control period.  It is
-the only place that glues the per-equation kernels together, and it is what the batched
-simulator, the PettingZoo env, the Gymnasium envs and the SB3 VecEnv all call.  Per
-environment, in order (each part switched by a flag):
+the only place that glues the per-equation kernels together.  Per environment, in order
+(:func:`env_processes`, :func:`env_apply`, :func:`env_control`, each switched by a flag):
 
 1. ``do_proc``: the disturbance processes driven by random numbers drawn beforehand in
    Python (Gauss-Markov ocean current, communication delay line and dropout);
 2. ``do_apply``: compose the action with τ_ref (:mod:`uuv_marl.residual`), one RK4 step;
 3. ``do_control``: (D⁻¹Lγ)_i from the received γ, reference controller on the measured
-   state → τ_ref for the next step; then (``do_proc``) t += dt, steps += 1;
-4. ``env_on``: rewards (:func:`uuv_marl.envs.reward.vehicle_reward`), failure codes
-   (:func:`failure_code`), termination, truncation and the failure penalty;
-5. ``obs_on``: observations (:func:`uuv_marl.envs.observation.vehicle_observation`).
+   state → τ_ref for the next step; then (``do_proc``) t += dt, steps += 1.
 
-The implementation :func:`_step_impl` is a single Python function compiled twice: with
-``parallel=True`` (``prange`` over environments, :data:`step_parallel`) and serially
-(:data:`step_serial`, no thread-pool launch: faster for a handful of environments).
-Environments are independent, so both give bit-identical results.  With
-``NUMBA_DISABLE_JIT=1`` the very same code runs as plain Python.
+These are inlined into two compiled loops over environments: the
+simulator's :func:`_step_impl` here, and the environment layer's step
+(:mod:`uuv_marl.envs.batch`), which adds rewards, failures, termination and observations
+in the same call.  Each loop is one Python function compiled twice
+(:func:`compile_twins`): with ``parallel=True`` (``prange`` over environments) and
+serially (no thread-pool launch: faster for a handful of environments).  Environments are
+independent, so both give bit-identical results.  With ``NUMBA_DISABLE_JIT=1`` the very
+same code runs as plain Python.
 """
 
 from __future__ import annotations
@@ -35,12 +34,6 @@ from uuv_marl.control.paper import paper_control
 from uuv_marl.control.pid import pid_control
 from uuv_marl.dynamics import rk4_vehicle
 from uuv_marl.residual import compose_component
-
-# vehicle_reward and vehicle_observation (uuv_marl.envs.*) are bound into this module's
-# globals by _bind_env_kernels() before the first call: importing uuv_marl.envs here could
-# close an import cycle (envs/__init__ → envs.batch → sim → kernel).
-vehicle_reward = None
-vehicle_observation = None
 
 #: Failure causes (index = code).  0 means no failure.
 FAILURES = ("", "non_finite_state", "pitch_limit", "path_distance", "path_end")
@@ -114,116 +107,109 @@ def _vehicle_control(b, i, eta, nu, C, D, Pm, G, br, kd, cf, ns, ce, noise, sigm
     tr[2] = Mz
 
 
+@njit(cache=True, inline="always")
+def env_processes(b, C, A, ell, recv, use_recv, cur, cur_mean, gm, gm_z, gm_c1, gm_c2, use_gm,
+                  hist, drop, dropout):  # fmt: skip
+    """Phase 1 for environment ``b``: Gauss-Markov current (gm ← gm + (−gm c1 + c2 z),
+    cur = cur_mean + gm) and the γ delay line / dropout into ``recv``."""
+    N = recv.shape[1]
+    if use_gm:
+        for k in range(2):
+            g = gm[b, k]
+            g = g + (-g * gm_c1 + gm_c2 * gm_z[b, k])
+            gm[b, k] = g
+            cur[b, k] = cur_mean[b, k] + g
+    if use_recv:
+        # γ broadcast now arrives len(hist) - 1 steps later, unless the link drops it
+        nd = hist.shape[0] - 1
+        for k in range(nd, 0, -1):
+            for j in range(N):
+                hist[k, b, j] = hist[k - 1, b, j]
+        for j in range(N):
+            hist[0, b, j] = C[b, j, L.C_S] / ell[j]
+        for i in range(N):
+            for j in range(N):
+                if A[i, j] > 0 and (dropout <= 0.0 or drop[b, i, j] >= dropout):
+                    recv[b, i, j] = hist[nd, b, j]
+
+
+@njit(cache=True, inline="always")
+def env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_lim, dt, tau_ref,
+              tau_out, write_act, prev_act):  # fmt: skip
+    """Phase 2 for environment ``b``: compose (action clipped to [−1, 1]) and one RK4 step.
+    ``write_act``: also store the clipped action back into ``act`` and into ``prev_act``."""
+    for i in range(eta.shape[1]):
+        tr = tau_ref[b, i]
+        to = tau_out[b, i]
+        for j in range(3):
+            a = act[b, i, j] if use_act else 0.0
+            if a > 1.0:
+                a = 1.0
+            elif a < -1.0:
+                a = -1.0
+            if write_act:
+                act[b, i, j] = a
+                prev_act[b, i, j] = a
+            to[j] = compose_component(tr[j], a, mode, alpha, tau_max[j], tau_lim[j])
+        rk4_vehicle(Pplant[b, i], eta[b, i], nu[b, i], to, cur[b], tau_lim, dt)
+
+
+@njit(cache=True, inline="always")
+def env_control(b, eta, nu, C, D, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce, noise,
+                use_noise, sigma, ctrl_kind, dt, tau_ref):  # fmt: skip
+    """Phase 3 for environment ``b``: (D⁻¹Lγ)_i, then the reference controller → τ_ref."""
+    N = eta.shape[1]
+    for i in range(N):
+        gi = C[b, i, L.C_S] / G[i, L.ELL]
+        acc = 0.0
+        for j in range(N):
+            if A[i, j] != 0.0:
+                if use_recv:
+                    acc += A[i, j] * recv[b, i, j]
+                else:
+                    acc += A[i, j] * C[b, j, L.C_S] / G[j, L.ELL]
+        ce[b, i] = gi - acc / deg[i] if deg[i] > 0.0 else 0.0
+    for i in range(N):
+        _vehicle_control(
+            b, i, eta, nu, C, D, Pm, G, br, kd, cf, ns, ce, noise, sigma, ctrl_kind, dt,
+            tau_ref, use_noise,
+        )  # fmt: skip
+
+
 def _step_impl(
     eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, ell, recv, use_recv, ce, noise,
     use_noise, sigma, cur, cur_mean, gm, gm_z, gm_c1, gm_c2, use_gm, hist, drop, dropout, act,
     use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out, t, steps,
-    do_proc, do_apply, do_control, active, env_on, obs_on, w, path_tau_max, max_dist,
-    max_pitch, n_steps, penalty, prev_act, reward, terms, extra, failure, terminated,
-    truncated, obs,
+    do_proc, do_apply, do_control, active,
 ):  # fmt: skip
-    """Advance (or just re-measure) every ``active`` environment in place; see module.
+    """Advance (or just re-measure) every ``active`` environment in place: phases 1-3 of
+    the module docstring, then (``do_proc``) t += dt, steps += 1.
 
     Shapes: η, ν (B, N, 5); C (B, N, NC); D (B, N, ND); Pplant (B, N, n_params);
     Pm (n_params,); G (N, NG); paths packed per vehicle (br, kd, cf, ns); A (N, N);
     deg, ell (N,); recv (B, N, N) the γ_j last received by i (used if ``use_recv``, else γ
     is exchanged ideally); ce (B, N) output (D⁻¹Lγ)_i; noise (B, N, 10) standard normals
     scaled by sigma (10,); cur, cur_mean (B, 3); gm, gm_z (B, 2) current Gauss-Markov
-    state and its normals (gm ← gm + (−gm c1 + c2 z) if ``use_gm``); hist (delay+1, B, N)
-    γ delay line; drop (B, N, N) uniforms for the link dropout probability ``dropout``;
-    act (B, N, 3) actions (clipped in place to [−1, 1] when ``env_on``); τ_ref and τ_out
+    state and its normals; hist (delay+1, B, N) γ delay line; drop (B, N, N) uniforms for
+    the link dropout probability ``dropout``; act (B, N, 3) actions; τ_ref and τ_out
     (B, N, 3); t (B,) float, steps (B,) int64; ``active`` (B,) bool, environments left
-    untouched where False.  Env outputs (``env_on`` / ``obs_on``): prev_act (B, N, 3),
-    reward (B, N), terms (B, N, N_TERMS), extra (B, N, 5), failure (B, N) int64,
-    terminated / truncated (B,) bool, obs (B, N, OBS_DIM).
+    untouched where False.
     """
-    B = eta.shape[0]
-    N = eta.shape[1]
-    for b in prange(B):
+    for b in prange(eta.shape[0]):
         if not active[b]:
             continue
         if do_proc:
-            if use_gm:
-                for k in range(2):
-                    g = gm[b, k]
-                    g = g + (-g * gm_c1 + gm_c2 * gm_z[b, k])
-                    gm[b, k] = g
-                    cur[b, k] = cur_mean[b, k] + g
-            if use_recv:
-                # γ broadcast now arrives len(hist) - 1 steps later, unless the link drops it
-                nd = hist.shape[0] - 1
-                for k in range(nd, 0, -1):
-                    for j in range(N):
-                        hist[k, b, j] = hist[k - 1, b, j]
-                for j in range(N):
-                    hist[0, b, j] = C[b, j, L.C_S] / ell[j]
-                for i in range(N):
-                    for j in range(N):
-                        if A[i, j] > 0 and (dropout <= 0.0 or drop[b, i, j] >= dropout):
-                            recv[b, i, j] = hist[nd, b, j]
+            env_processes(b, C, A, ell, recv, use_recv, cur, cur_mean, gm, gm_z, gm_c1, gm_c2,
+                          use_gm, hist, drop, dropout)  # fmt: skip
         if do_apply:
-            for i in range(N):
-                tr = tau_ref[b, i]
-                to = tau_out[b, i]
-                for j in range(3):
-                    a = act[b, i, j] if use_act else 0.0
-                    if a > 1.0:
-                        a = 1.0
-                    elif a < -1.0:
-                        a = -1.0
-                    if env_on:
-                        act[b, i, j] = a
-                        prev_act[b, i, j] = a
-                    to[j] = compose_component(tr[j], a, mode, alpha, tau_max[j], tau_lim[j])
-                rk4_vehicle(Pplant[b, i], eta[b, i], nu[b, i], to, cur[b], tau_lim, dt)
+            env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_lim, dt,
+                      tau_ref, tau_out, False, act)  # fmt: skip
         if do_control:
-            for i in range(N):
-                gi = C[b, i, L.C_S] / G[i, L.ELL]
-                acc = 0.0
-                for j in range(N):
-                    if A[i, j] != 0.0:
-                        if use_recv:
-                            acc += A[i, j] * recv[b, i, j]
-                        else:
-                            acc += A[i, j] * C[b, j, L.C_S] / G[j, L.ELL]
-                ce[b, i] = gi - acc / deg[i] if deg[i] > 0.0 else 0.0
-            for i in range(N):
-                _vehicle_control(
-                    b, i, eta, nu, C, D, Pm, G, br, kd, cf, ns, ce, noise, sigma, ctrl_kind, dt,
-                    tau_ref, use_noise,
-                )  # fmt: skip
+            env_control(b, eta, nu, C, D, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce,
+                        noise, use_noise, sigma, ctrl_kind, dt, tau_ref)  # fmt: skip
         if do_proc:
             t[b] += dt
             steps[b] += 1
-        if env_on:
-            term = False
-            for i in range(N):
-                vehicle_reward(
-                    b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau_out, tau_max, tau_lim,
-                    w, dt, reward, terms, extra,
-                )  # fmt: skip
-                code = failure_code(
-                    eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], max_dist, max_pitch
-                )
-                failure[b, i] = code
-                if code != F_OK:
-                    term = True
-            terminated[b] = term
-            truncated[b] = steps[b] >= n_steps and not term
-            if term:
-                remaining = n_steps - steps[b]
-                if remaining < 0:
-                    remaining = 0
-                pen = penalty * (remaining + 1)
-                for i in range(N):
-                    reward[b, i] -= pen
-        if obs_on:
-            tfrac = steps[b] / n_steps
-            for i in range(N):
-                vehicle_observation(
-                    b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br,
-                    kd, cf, ns, tau_ref, tau_max, prev_act, tfrac, obs,
-                )  # fmt: skip
 
 
 def _named_copy(fn, name):
@@ -249,43 +235,26 @@ class _NoAliasCompiler(CompilerBase):
         return [DefaultPassBuilder.define_nopython_pipeline(self.state)]
 
 
-step_parallel = njit(cache=True, parallel=True)(_named_copy(_step_impl, "step_parallel"))
-step_serial = njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler)(
-    _named_copy(_step_impl, "step_serial")
-)
+def compile_twins(fn, name: str):
+    """(parallel, serial) compilations of the Python function ``fn`` (see module doc)."""
+    par = njit(cache=True, parallel=True)(_named_copy(fn, f"{name}_parallel"))
+    ser = njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler)(
+        _named_copy(fn, f"{name}_serial")
+    )
+    return par, ser
 
 
-def _bind_env_kernels() -> None:
-    g = globals()
-    if g["vehicle_reward"] is None:
-        from uuv_marl.envs.observation import vehicle_observation
-        from uuv_marl.envs.reward import vehicle_reward
+step_parallel, step_serial = compile_twins(_step_impl, "step")
 
-        g["vehicle_observation"] = vehicle_observation
-        g["vehicle_reward"] = vehicle_reward
+
+def pick(twins, batch_size: int):
+    """The twin to use for ``batch_size`` environments."""
+    return twins[1] if batch_size < PARALLEL_MIN_BATCH else twins[0]
 
 
 def step_kernel(batch_size: int):
-    """The twin of the step kernel to use for ``batch_size`` environments."""
-    _bind_env_kernels()
-    return step_serial if batch_size < PARALLEL_MIN_BATCH else step_parallel
-
-
-def env_buffers(B: int, N: int) -> dict:
-    """Zeroed env output arrays for :func:`_step_impl` (``prev_act`` … ``obs``)."""
-    from uuv_marl.envs.observation import OBS_DIM
-    from uuv_marl.envs.reward import N_TERMS
-
-    return {
-        "prev_act": np.zeros((B, N, 3)),
-        "reward": np.zeros((B, N)),
-        "terms": np.zeros((B, N, N_TERMS)),
-        "extra": np.zeros((B, N, 5)),
-        "failure": np.zeros((B, N), dtype=np.int64),
-        "terminated": np.zeros(B, dtype=np.bool_),
-        "truncated": np.zeros(B, dtype=np.bool_),
-        "obs": np.zeros((B, N, OBS_DIM)),
-    }
+    """The twin of the simulator step kernel to use for ``batch_size`` environments."""
+    return pick((step_parallel, step_serial), batch_size)
 
 
 _DUMMY: dict = {}
@@ -294,10 +263,7 @@ _DUMMY: dict = {}
 def _dummies():
     if not _DUMMY:
         _DUMMY.update(
-            env_buffers(1, 1),
             t=np.zeros(1),
-            w=np.zeros(1),
-            ptm=np.zeros(1),
             cur_mean=np.zeros((1, 3)),
             gm=np.zeros((1, 2)),
             gm_z=np.zeros((1, 2)),
@@ -313,10 +279,10 @@ def batch_step(
     sigma, cur, act, use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out,
     do_apply, do_control, active,
 ):  # fmt: skip
-    """Apply and/or control phases only (no disturbance processes, no env outputs).
+    """Apply and/or control phases only (no disturbance processes).
 
     Kept for callers of the original two-phase kernel; :class:`uuv_marl.sim.BatchSim`
-    calls :func:`_step_impl` directly.
+    calls the step kernels directly.
     """
     d = _dummies()
     step_kernel(eta.shape[0])(
@@ -324,7 +290,4 @@ def batch_step(
         use_recv, ce, noise, use_noise, sigma, cur, d["cur_mean"], d["gm"], d["gm_z"], 0.0, 0.0,
         False, d["hist"], d["drop"], 0.0, act, use_act, mode, alpha, tau_max, tau_lim,
         ctrl_kind, dt, tau_ref, tau_out, d["t"], d["steps"], False, do_apply, do_control, active,
-        False, False, d["w"], d["ptm"], 0.0, 0.0, 1, 0.0, d["prev_act"], d["reward"], d["terms"],
-        d["extra"],
-        d["failure"], d["terminated"], d["truncated"], d["obs"],
     )  # fmt: skip

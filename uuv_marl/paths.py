@@ -98,15 +98,23 @@ def path_geometry(dx, dy, dz, ddx, ddy, ddz):
     c1 = dψ_F/ds = (x′y″ − y′x″)/(h²|p′|) and
     c2 = dθ_F/ds = −(h² z″ − z′(x′x″ + y′y″))/(h |p′|³).
     """
+    h = math.sqrt(dx * dx + dy * dy)
+    psi_f = math.atan2(dy, dx)
+    theta_f = -math.atan2(dz, h)
+    c1, c2, sp = path_curvature(dx, dy, dz, ddx, ddy, ddz)
+    return psi_f, theta_f, c1, c2, sp
+
+
+@njit(cache=True, inline="always")
+def path_curvature(dx, dy, dz, ddx, ddy, ddz):
+    """(c1, c2, |p′|) of :func:`path_geometry` without the path angles (no atan2)."""
     h2 = dx * dx + dy * dy
     h = math.sqrt(h2)
     sp = math.sqrt(h2 + dz * dz)
-    psi_f = math.atan2(dy, dx)
-    theta_f = -math.atan2(dz, h)
     hh = max(h2, 1e-300)
     c1 = (dx * ddy - dy * ddx) / (hh * sp)
     c2 = -(h2 * ddz - dz * (dx * ddx + dy * ddy)) / (max(h, 1e-150) * sp * sp * sp)
-    return psi_f, theta_f, c1, c2, sp
+    return c1, c2, sp
 
 
 @njit(cache=True)

@@ -23,7 +23,6 @@ from uuv_marl.kernel import (  # noqa: F401  (FAILURES, F_* are re-exported)
     F_OK,
     F_PITCH,
     FAILURES,
-    env_buffers,
     failure_codes,
     step_kernel,
 )
@@ -128,22 +127,15 @@ class BatchSim:
         self._dropout = float(d.comm.dropout)
         self._drop = np.zeros((B, N, N) if self._dropout > 0 else (1, 1, 1))
         self._kern = step_kernel(B)
-        self._no_env = env_buffers(1, 1)
-        self._env = None
-        self._envargs = self._pack_env(np.zeros(1), 1, 0.0, self._no_env)
+        self._env_kern = None
+        self._envargs = ()
 
-    @staticmethod
-    def _pack_env(w, n_steps, penalty, bufs):
-        return (
-            w, int(n_steps), float(penalty), bufs["prev_act"], bufs["reward"], bufs["terms"],
-            bufs["extra"], bufs["failure"], bufs["terminated"], bufs["truncated"], bufs["obs"],
-        )  # fmt: skip
-
-    def _attach_env(self, w, n_steps, penalty, bufs) -> None:
-        """Let the fused kernel also fill an env's outputs (see :mod:`uuv_marl.envs.batch`)."""
-        self._env = bufs
-        self._envargs = self._pack_env(np.ascontiguousarray(w, dtype=np.float64), n_steps,
-                                       penalty, bufs)  # fmt: skip
+    def _attach_env(self, kernel, envargs: tuple) -> None:
+        """Route env steps/resets through ``kernel``: the environment layer's fused step
+        (:mod:`uuv_marl.envs.batch`), called with the simulator's arguments followed by
+        ``(env_on, obs_on, *envargs)``."""
+        self._env_kern = kernel
+        self._envargs = envargs
 
     # ------------------------------------------------------------------ reset
     def reset(self, rng: np.random.Generator, envs=None) -> None:
@@ -237,16 +229,19 @@ class BatchSim:
         self._call(act, use_act, mode, True, True, True, self._all, env_on, env_on)
 
     def _call(self, act, use_act, mode, do_proc, do_apply, do_control, active, env_on, obs_on):
-        self._kern(
+        args = (
             self.eta, self.nu, self.ctrl, self.diag, self.Pplant, self.Pm, self.G,
             self.bank.breaks, self.bank.kinds, self.bank.coef, self.bank.nseg, self.A, self.deg,
             self.ell, self.recv, self.use_recv, self.ce, self.noise, self.use_noise, self.sigma,
             self.cur, self.cur_mean, self.gm, self._gm_z, self._gm_c1, self._gm_c2, self._use_gm,
             self.gamma_hist, self._drop, self._dropout, act, use_act, mode, self.alpha,
             self.tau_max, self.tau_lim, self.ctrl_kind, self.dt, self.tau_ref, self.tau, self.t,
-            self.steps, do_proc, do_apply, do_control, active, env_on, obs_on,
-            self._envargs[0], self.bank.tau_max, self.max_dist, self._max_pitch, *self._envargs[1:],
+            self.steps, do_proc, do_apply, do_control, active,
         )  # fmt: skip
+        if env_on or obs_on:
+            self._env_kern(*args, env_on, obs_on, *self._envargs)
+        else:
+            self._kern(*args)
 
     def failures(self) -> np.ndarray:
         """Failure code per (env, vehicle) for the current state; see ``FAILURES``."""

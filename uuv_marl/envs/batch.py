@@ -9,15 +9,89 @@ and action-composition implementation.
 from __future__ import annotations
 
 import numpy as np
+from numba import prange
 
-from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, build_observations
-from uuv_marl.envs.reward import EXTRA_NAMES, TERM_NAMES, weight_vector
-from uuv_marl.kernel import env_buffers
+from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, build_observations, vehicle_observation
+from uuv_marl.envs.reward import EXTRA_NAMES, N_TERMS, TERM_NAMES, vehicle_reward, weight_vector
+from uuv_marl.kernel import (
+    compile_twins,
+    env_apply,
+    env_control,
+    env_processes,
+    failure_code,
+    pick,
+)
 from uuv_marl.residual import MODES, TAU_MAX
 from uuv_marl.scenario import Scenario, load_scenario
 from uuv_marl.sim import F_OK, FAILURES, BatchSim
 
 __all__ = ["BatchEnv", "FAILURES", "OBS_DIM", "TERM_NAMES", "EXTRA_NAMES"]
+
+
+def _env_step_impl(
+    eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, ell, recv, use_recv, ce, noise,
+    use_noise, sigma, cur, cur_mean, gm, gm_z, gm_c1, gm_c2, use_gm, hist, drop, dropout, act,
+    use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out, t, steps,
+    do_proc, do_apply, do_control, active, env_on, obs_on, w, path_tau_max, max_dist,
+    max_pitch, n_steps, penalty, prev_act, reward, terms, extra, failure, terminated,
+    truncated, obs,
+):  # fmt: skip
+    """The whole env step in one compiled call, per ``active`` environment b:
+    the simulator phases of :mod:`uuv_marl.kernel` (with ``env_on`` the clipped action is
+    stored in ``act`` and ``prev_act``), then (``env_on``) rewards,
+    failure codes, termination, truncation and the failure penalty, then (``obs_on``)
+    observations.  Env outputs: prev_act (B, N, 3), reward (B, N), terms
+    (B, N, N_TERMS), extra (B, N, 5), failure (B, N) int64, terminated / truncated (B,)
+    bool, obs (B, N, OBS_DIM)."""
+    B = eta.shape[0]
+    N = eta.shape[1]
+    for b in prange(B):
+        if not active[b]:
+            continue
+        if do_proc:
+            env_processes(b, C, A, ell, recv, use_recv, cur, cur_mean, gm, gm_z, gm_c1, gm_c2,
+                          use_gm, hist, drop, dropout)  # fmt: skip
+        if do_apply:
+            env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_lim, dt,
+                      tau_ref, tau_out, env_on, prev_act)  # fmt: skip
+        if do_control:
+            env_control(b, eta, nu, C, D, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce,
+                        noise, use_noise, sigma, ctrl_kind, dt, tau_ref)  # fmt: skip
+        if do_proc:
+            t[b] += dt
+            steps[b] += 1
+        if env_on:
+            term = False
+            for i in range(N):
+                vehicle_reward(
+                    b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau_out, tau_max, tau_lim,
+                    w, dt, reward, terms, extra, not use_noise,
+                )  # fmt: skip
+                code = failure_code(
+                    eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], max_dist, max_pitch
+                )
+                failure[b, i] = code
+                if code != F_OK:
+                    term = True
+            terminated[b] = term
+            truncated[b] = steps[b] >= n_steps and not term
+            if term:
+                remaining = n_steps - steps[b]
+                if remaining < 0:
+                    remaining = 0
+                pen = penalty * (remaining + 1)
+                for i in range(N):
+                    reward[b, i] -= pen
+        if obs_on:
+            tfrac = steps[b] / n_steps
+            for i in range(N):
+                vehicle_observation(
+                    b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br,
+                    kd, cf, ns, tau_ref, tau_max, prev_act, tfrac, obs,
+                )  # fmt: skip
+
+
+_ENV_STEP = compile_twins(_env_step_impl, "env_step")
 
 
 class BatchEnv:
@@ -57,19 +131,27 @@ class BatchEnv:
         self.w = weight_vector(sc.reward)
         self.failure_penalty = float(sc.episode.failure_penalty)
         B, N = self.B, self.N
-        bufs = env_buffers(B, N)
-        self.obs = bufs["obs"]  # (B, N, OBS_DIM)
-        self.prev_action = bufs["prev_act"]  # (B, N, 3)
+        self.obs = np.zeros((B, N, OBS_DIM))
+        self.prev_action = np.zeros((B, N, 3))
         self.action = np.zeros((B, N, 3))
-        self.reward = bufs["reward"]  # (B, N)
-        self.terms = bufs["terms"]  # (B, N, N_TERMS)
-        self.extra = bufs["extra"]  # (B, N, len(EXTRA_NAMES))
-        self.failure = bufs["failure"]  # (B, N) int64
-        self.terminated = bufs["terminated"]  # (B,) bool
-        self.truncated = bufs["truncated"]  # (B,) bool
+        self.reward = np.zeros((B, N))
+        self.terms = np.zeros((B, N, N_TERMS))
+        self.extra = np.zeros((B, N, len(EXTRA_NAMES)))
+        self.failure = np.zeros((B, N), dtype=np.int64)
+        self.terminated = np.zeros(B, dtype=bool)
+        self.truncated = np.zeros(B, dtype=bool)
         self._all = np.ones(B, dtype=np.bool_)
-        # one fused kernel call per step fills all of the above (uuv_marl.kernel)
-        self.sim._attach_env(self.w, self.n_steps, self.failure_penalty, bufs)
+        # one fused compiled call per step / reset fills all of the above
+        s = self.sim
+        s._attach_env(
+            pick(_ENV_STEP, B),
+            (
+                np.ascontiguousarray(self.w, dtype=np.float64), s.bank.tau_max, s.max_dist,
+                s._max_pitch, int(self.n_steps), self.failure_penalty, self.prev_action,
+                self.reward, self.terms, self.extra, self.failure, self.terminated,
+                self.truncated, self.obs,
+            ),
+        )  # fmt: skip
 
     # ------------------------------------------------------------------
     def _observe(self, active) -> None:

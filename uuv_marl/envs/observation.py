@@ -34,7 +34,7 @@ import math
 from numba import njit, prange
 
 from uuv_marl.control import layout as L
-from uuv_marl.paths import path_eval, path_geometry
+from uuv_marl.paths import path_curvature, path_eval
 
 OBS_DIM = 29
 OBS_CLIP = 10.0
@@ -89,16 +89,16 @@ def vehicle_observation(
     _put(o, 12, math.sqrt(mu * mu + mv * mv + mw * mw) - d[L.D_VBARD])
     tau0 = d[L.D_TAU]
     pe = path_eval(br[i], kd[i], cf[i], ns[i], tau0)
-    g0 = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
-    sp = max(g0[4], 1e-9)
+    g0 = path_curvature(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
+    sp = max(g0[2], 1e-9)
     for m in range(3):
         ahead = 0.0 if m == 0 else (10.0 if m == 1 else 30.0)
         if m == 0:
-            c1, c2 = g0[2], g0[3]
+            c1, c2 = g0[0], g0[1]
         else:
             pa = path_eval(br[i], kd[i], cf[i], ns[i], tau0 + ahead / sp)
-            ga = path_geometry(pa[3], pa[4], pa[5], pa[6], pa[7], pa[8])
-            c1, c2 = ga[2], ga[3]
+            ga = path_curvature(pa[3], pa[4], pa[5], pa[6], pa[7], pa[8])
+            c1, c2 = ga[0], ga[1]
         _put(o, 13 + 2 * m, 20.0 * c1)
         _put(o, 14 + 2 * m, 20.0 * c2)
     _put(o, 19, ce[b, i] / 10.0)

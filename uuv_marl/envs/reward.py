@@ -43,18 +43,28 @@ def weight_vector(weights) -> np.ndarray:
 @njit(cache=True, inline="always")
 def vehicle_reward(
     b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, tau_max, tau_lim, w, dt, reward, terms,
-    extra,
+    extra, exact_diag,
 ):  # fmt: skip
-    """Reward, weighted terms and extras of vehicle ``i`` of environment ``b`` (see module)."""
+    """Reward, weighted terms and extras of vehicle ``i`` of environment ``b`` (see module).
+
+    ``exact_diag``: the controller's diagnostics ``D[b, i]`` were computed this step from
+    the *true* state (no sensor noise), at the same virtual target and with the same
+    functions (:func:`uuv_marl.frame.frame_errors`), so its errors are bit-identical to
+    recomputing them here and are reused.
+    """
     N = eta.shape[1]
     e = eta[b, i]
     n = nu[b, i]
-    t = D[b, i, L.D_TAU]
-    pe = path_eval(br[i], kd[i], cf[i], ns[i], t)
-    g = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
-    x1, y1, z1, psi_e, th_e, beta, chi = frame_errors(
-        e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], pe[0], pe[1], pe[2], g[0], g[1]
-    )
+    if exact_diag:
+        d = D[b, i]
+        x1, y1, z1, psi_e, th_e = d[L.D_X1], d[L.D_Y1], d[L.D_Z1], d[L.D_PSIE], d[L.D_THE]
+    else:
+        t = D[b, i, L.D_TAU]
+        pe = path_eval(br[i], kd[i], cf[i], ns[i], t)
+        g = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
+        x1, y1, z1, psi_e, th_e, beta, chi = frame_errors(
+            e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], pe[0], pe[1], pe[2], g[0], g[1]
+        )
     gi = C[b, i, L.C_S] / G[i, L.ELL]
     acc = 0.0
     for j in range(N):
@@ -100,5 +110,5 @@ def compute_rewards(
         for i in range(N):
             vehicle_reward(
                 b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, tau_max, tau_lim, w, dt,
-                reward, terms, extra,
+                reward, terms, extra, False,
             )  # fmt: skip
