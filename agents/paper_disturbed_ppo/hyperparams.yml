@@ -12,8 +12,10 @@ default:
   alpha: 1.0
   mode: residual
   zero_init: true
-  # clip_reward is large on purpose: the failure penalty (penalty x remaining steps, one
-  # step) must not be clipped away by VecNormalize (with 10 it was, and vehicles flipped).
+  # clip_reward 100: the failure penalty (100 x remaining steps, in one step) must not be
+  # clipped away by VecNormalize. Tried on paper_disturbed_v0 (held-out eval seeds):
+  # 10 -> vehicles kept flipping (eval failure rate 0.17-0.33 after 10M steps);
+  # 1000 (with log_std_init -0.5) -> the first 1M steps blew up (cost 2-3x analytic).
   normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 100.0}
   critic_warmup_steps: 0
   eval_freq: 1000000
@@ -31,7 +33,7 @@ default:
   vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs:
-    log_std_init: -1.0
+    log_std_init: -1.0  # -0.5 (std 0.6 tau_max) flipped vehicles early in training
     activation_fn: tanh
     net_arch: {pi: [64, 64], vf: [128, 128]}
 
