@@ -116,7 +116,17 @@ def test_attr_methods():
     assert v.env_is_wrapped(object) == [False] * v.num_envs
     with pytest.raises(AttributeError):
         v.get_attr("no_such_attribute")
-    v.render()
+    v.close()
+
+
+def test_render_rgb_array():
+    pytest.importorskip("matplotlib")
+    v = UUVVecEnv("paper_v0", n_envs=1, seed=0, render_mode="rgb_array")
+    v.reset()
+    img = v.render()
+    assert img is not None and img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8
+    v.step(np.zeros((v.num_envs, 3), dtype=np.float32))
+    assert v.render().shape == img.shape
     v.close()
 
 

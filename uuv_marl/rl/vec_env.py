@@ -98,6 +98,7 @@ class UUVVecEnv(VecEnv):
         self.mode = mode
         self.render_mode = render_mode
         self.action_penalty = float(action_penalty)
+        self._viewer = None
         obs_space = gym.spaces.Box(
             -self.env.obs_clip, self.env.obs_clip, (self.env.obs_dim,), np.float32
         )
@@ -207,7 +208,9 @@ class UUVVecEnv(VecEnv):
         return obs.copy(), self._rew.copy(), self._dones.copy(), infos
 
     def close(self) -> None:
-        pass
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
 
     # ------------------------------------------------------------------ attributes
     def _target(self, name: str):
@@ -260,22 +263,28 @@ class UUVVecEnv(VecEnv):
         return list(indices)
 
     def get_images(self) -> Sequence[np.ndarray | None]:
-        img = self.render()
+        img = self.render("rgb_array")
         return [img] * self.num_envs
 
     def render(self, mode: str | None = None):
-        """Delegate to ``uuv_marl.envs.viewer`` when it exists; else return None."""
+        """Draw environment 0 with :class:`uuv_marl.envs.viewer.FormationViewer`.
+
+        Returns an (H, W, 3) uint8 array in ``rgb_array`` mode, None in ``human`` mode or if
+        the viewer is unavailable.  Trails accumulate over render calls only (stepping stays
+        free of drawing work)."""
         try:
-            from uuv_marl.envs import viewer  # type: ignore[attr-defined]
+            from uuv_marl.envs.viewer import FormationViewer
         except ImportError:
             return None
-        fn = getattr(viewer, "render", None)
-        if fn is None:
-            return None
-        try:
-            return fn(self.env, mode=mode or self.render_mode or "rgb_array")
-        except TypeError:
-            return fn(self.env)
+        sim = self.env.sim
+        if self._viewer is None:
+            self._viewer = FormationViewer(
+                sim.paths, mode=mode or self.render_mode or "rgb_array", title=self.scenario.name
+            )
+            self._viewer.reset(sim.eta[0], float(sim.t[0]))
+        else:
+            self._viewer.record(sim.eta[0], float(sim.t[0]))
+        return self._viewer.render()
 
 
 def make_vec_env(scenario, n_envs: int = 8, seed: int | None = None, **kwargs) -> UUVVecEnv:
