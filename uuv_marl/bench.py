@@ -16,7 +16,8 @@ Keys of the JSON report (``--json OUT``):
   ``ratio_vs_rk4_ceiling`` {B: batched / ceiling};
 - ``ppo_env_share``: fraction of SB3 PPO ``learn()`` wall time spent in the VecEnv
   (``reset`` + ``step_async`` + ``step_wait``) on paper_disturbed_v0 with the project's
-  PPO hyperparameters (``agents/hyperparams/ppo.yml``), for a short run;
+  PPO hyperparameters (``agents/hyperparams/ppo.yml``), for a short run (two rollouts and
+  updates; the VecEnv is warmed up first so the one-off kernel load is not counted);
 - ``first_reset_s``: wall time of a fresh ``python -c "import uuv_marl;
   env = uuv_marl.parallel_env(); env.reset(seed=0)"`` (warm numba cache);
 - ``mpe2_env_steps_per_s`` (MPE2 ``simple_spread_v3``, N=5, parallel API) and
@@ -235,6 +236,10 @@ def bench_ppo_share(quick: bool) -> dict[str, Any]:
         policy_kwargs = {}
     torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)))
     venv = UUVVecEnv(scenario, n_envs=B, mode="residual", seed=0)
+    # warm-up outside the measurement: the first call loads the compiled kernel from the
+    # numba cache (a one-off that a short run would otherwise count as env time)
+    venv.reset()
+    venv.step(venv.action_space.sample()[None].repeat(venv.num_envs, 0) * 0.0)
     venv.seed(0)
     spent = [0.0]
 

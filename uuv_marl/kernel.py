@@ -39,8 +39,10 @@ from uuv_marl.residual import compose_component
 FAILURES = ("", "non_finite_state", "pitch_limit", "path_distance", "path_end")
 F_OK, F_NONFINITE, F_PITCH, F_DISTANCE, F_END = range(5)
 
-#: Below this batch size the serial twin of the step kernel is used.
-PARALLEL_MIN_BATCH = 8
+#: Below this batch size the serial twin of the step kernel is used (measured on 2 cores:
+#: the reference-count-free serial loop beats the thread-pool launch up to ~64 envs, and
+#: beats it at every size when the other core is busy, e.g. during PPO updates).
+PARALLEL_MIN_BATCH = 64
 
 
 @njit(cache=True, inline="always")
@@ -238,8 +240,11 @@ class _NoAliasCompiler(CompilerBase):
 def compile_twins(fn, name: str):
     """(parallel, serial) compilations of the Python function ``fn`` (see module doc)."""
     par = njit(cache=True, parallel=True)(_named_copy(fn, f"{name}_parallel"))
-    ser = njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler)(
-        _named_copy(fn, f"{name}_serial")
+    # The serial twin is compiled like the parallel body: noalias arrays, numpy error model
+    # and no reference counting (NRT off: the kernels allocate nothing, and the incref /
+    # decref pairs of every array view made it ~2x slower per environment).
+    ser = njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler, _nrt=False)(
+        _named_copy(fn, f"{name}_seq")
     )
     return par, ser
 
