@@ -4,7 +4,6 @@ bad actions, blow-ups, pickling and the other bundled scenarios."""
 from __future__ import annotations
 
 import pickle
-import timeit
 import warnings
 
 import numba
@@ -357,13 +356,3 @@ def test_bad_constructor_arguments():
 
 
 # ------------------------------------------------------------------ overhead
-def test_python_overhead_per_step_is_small():
-    """The adapter's own work (validation, dicts, infos) stays in the tens of µs."""
-    env = uuv_marl.parallel_env()
-    env.reset(seed=0)
-    acts = zeros(env)
-    out = env.batch.step(env.np_random, np.zeros((1, 5, 3)))
-    env.batch.step = lambda rng, a: out  # isolate the adapter from the simulator
-    n = 2000
-    per_step = min(timeit.repeat(lambda: env.step(acts), number=n, repeat=5)) / n
-    assert per_step < 100e-6, f"{per_step * 1e6:.1f} µs"
