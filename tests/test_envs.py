@@ -353,6 +353,3 @@ def test_bad_constructor_arguments():
         uuv_marl.parallel_env(mode="bogus")
     with pytest.raises(ValueError, match="render_mode"):
         uuv_marl.parallel_env(render_mode="ansi")
-
-
-# ------------------------------------------------------------------ overhead
