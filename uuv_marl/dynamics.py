@@ -11,8 +11,6 @@ same functions run as plain Python.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit, prange
 
@@ -26,10 +24,10 @@ def kinematics(theta, psi, u, v, w, q, r):
     Returns (ẋ, ẏ, ż, θ̇, ψ̇) for body velocities relative to the water.  The paper's (1)
     has ṙ where r is meant and a sign error in ż.
     """
-    ct = math.cos(theta)
-    st = math.sin(theta)
-    cp = math.cos(psi)
-    sp = math.sin(psi)
+    ct = np.cos(theta)
+    st = np.sin(theta)
+    cp = np.cos(psi)
+    sp = np.sin(psi)
     xd = u * cp * ct - v * sp + w * cp * st
     yd = u * sp * ct + v * cp + w * sp * st
     zd = -u * st + w * ct
@@ -47,7 +45,7 @@ def damping(P, u, v, w, q, r, theta):
         -P[P_.M_QQ] * abs(q) * q
         - P[P_.M_UQ] * u * q
         - P[P_.M_UW] * u * w
-        + (P[P_.Z_G] * P[P_.W_] - P[P_.Z_B] * P[P_.B_]) * math.sin(theta)
+        + (P[P_.Z_G] * P[P_.W_] - P[P_.Z_B] * P[P_.B_]) * np.sin(theta)
         + P[P_.M] * P[P_.Z_G] * (w * q - v * r)
     )
     return d_u, d_v, d_w, d_q, d_r

@@ -24,7 +24,7 @@ from uuv_marl.paths import path_eval, path_geometry
 @njit(cache=True, inline="always")
 def wrap(a):
     """Wrap an angle to (−π, π]."""
-    return math.atan2(math.sin(a), math.cos(a))
+    return math.atan2(np.sin(a), np.cos(a))
 
 
 @njit(cache=True, inline="always")
@@ -33,10 +33,10 @@ def position_error(x, y, z, px, py, pz, psi_f, theta_f):
     dx = x - px
     dy = y - py
     dz = z - pz
-    cp = math.cos(psi_f)
-    sp = math.sin(psi_f)
-    ct = math.cos(theta_f)
-    st = math.sin(theta_f)
+    cp = np.cos(psi_f)
+    sp = np.sin(psi_f)
+    ct = np.cos(theta_f)
+    st = np.sin(theta_f)
     x1 = cp * ct * dx + sp * ct * dy - st * dz
     y1 = -sp * dx + cp * dy
     z1 = cp * st * dx + sp * st * dy + ct * dz
@@ -46,8 +46,8 @@ def position_error(x, y, z, px, py, pz, psi_f, theta_f):
 @njit(cache=True, inline="always")
 def velocity_angles(theta, u, v, w):
     """(β_e, χ, a, b, h): sideslip in the horizontal plane and flight-path angle."""
-    ct = math.cos(theta)
-    st = math.sin(theta)
+    ct = np.cos(theta)
+    st = np.sin(theta)
     a = u * ct + w * st
     b = -u * st + w * ct
     h = math.sqrt(a * a + v * v)

@@ -76,8 +76,8 @@ def path_eval(breaks, kinds, coef, nseg, tau):
         R = c[0, 3]
         om = c[0, 4]
         ph = c[1, 0] + om * t
-        cph = math.cos(ph)
-        sph = math.sin(ph)
+        cph = np.cos(ph)
+        sph = np.sin(ph)
         px = c[0, 0] + R * cph
         py = c[0, 1] + R * sph
         pz = c[0, 2] + c[1, 1] * t

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from uuv_marl.control import layout as L
@@ -42,13 +43,13 @@ def los_pitch(k2, eps2, z1):
 @njit(cache=True, inline="always")
 def virtual_target_speed(vbar, psi_e, theta_e, k5, x1):
     """Virtual-target law (8): ṡ = v̄ cos ψ_e cos θ_e + k5 x1 (may be negative)."""
-    return vbar * math.cos(psi_e) * math.cos(theta_e) + k5 * x1
+    return vbar * np.cos(psi_e) * np.cos(theta_e) + k5 * x1
 
 
 @njit(cache=True, inline="always")
 def yaw_rate_law(theta, k3, psi_e, dpsi, beta_dot, c1, sdot, dpsi_dot):
     """Kinematic yaw law (6)/(27): r1 = cθ(−k3(ψ_e − δψ) − β̇ + c1 ṡ + δ̇ψ)."""
-    return math.cos(theta) * (-k3 * (psi_e - dpsi) - beta_dot + c1 * sdot + dpsi_dot)
+    return np.cos(theta) * (-k3 * (psi_e - dpsi) - beta_dot + c1 * sdot + dpsi_dot)
 
 
 @njit(cache=True, inline="always")
@@ -122,8 +123,8 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     udot = (Tx - d_u) / m_u  # from the thrust actually commanded
 
     # analytic sideslip and flight-path-angle rates (DESIGN.md §4)
-    ct = math.cos(th)
-    st = math.sin(th)
+    ct = np.cos(th)
+    st = np.sin(th)
     adot = udot * ct + wdm * st + b * q
     av2 = max(a * a + v * v, 1e-12)
     beta_dot = (a * vdm - v * adot) / av2
@@ -142,10 +143,10 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     rx = xd - tx_ * sdot
     ry = yd - ty_ * sdot
     rz = zd - tz_ * sdot
-    cpf = math.cos(psi_f)
-    spf = math.sin(psi_f)
-    ctf = math.cos(th_f)
-    stf = math.sin(th_f)
+    cpf = np.cos(psi_f)
+    spf = np.sin(psi_f)
+    ctf = np.cos(th_f)
+    stf = np.sin(th_f)
     wx = -c1 * stf * sdot
     wy = c2 * sdot
     wz = c1 * ctf * sdot

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from uuv_marl.control import layout as L
@@ -77,10 +78,10 @@ def vehicle_observation(
     _put(o, 0, d[L.D_X1] / 10.0)
     _put(o, 1, d[L.D_Y1] / 10.0)
     _put(o, 2, d[L.D_Z1] / 10.0)
-    _put(o, 3, math.sin(d[L.D_PSIE]))
-    _put(o, 4, math.cos(d[L.D_PSIE]))
-    _put(o, 5, math.sin(d[L.D_THE]))
-    _put(o, 6, math.cos(d[L.D_THE]))
+    _put(o, 3, np.sin(d[L.D_PSIE]))
+    _put(o, 4, np.cos(d[L.D_PSIE]))
+    _put(o, 5, np.sin(d[L.D_THE]))
+    _put(o, 6, np.cos(d[L.D_THE]))
     _put(o, 7, mu - G[i, L.V_D])
     _put(o, 8, mv / 0.5)
     _put(o, 9, mw / 0.5)
