@@ -86,6 +86,28 @@ def surface_moment(m, x1f_dot, k, x, x1f, d):
     return m * (x1f_dot - k * (x - x1f)) + d
 
 
+@njit(cache=True, inline="always")
+def advance_target(c, diag, dt, tau_p, sdot, sp, x1, y1, z1, psi_e, th_e, Ay, Az, vbard, r1, q1):
+    """Advance the virtual target by forward Euler (τ̇ = ṡ/|p′|, ṡ from (8)) and write the
+    sample's diagnostics; shared by the paper law and the PID autopilot."""
+    c[L.C_TAU] = tau_p + dt * sdot / sp
+    s_now = c[L.C_S]
+    c[L.C_S] = s_now + dt * sdot
+    diag[L.D_TAU] = tau_p
+    diag[L.D_S] = s_now
+    diag[L.D_X1] = x1
+    diag[L.D_Y1] = y1
+    diag[L.D_Z1] = z1
+    diag[L.D_PSIE] = psi_e
+    diag[L.D_THE] = th_e
+    diag[L.D_AY] = Ay
+    diag[L.D_AZ] = Az
+    diag[L.D_VBARD] = vbard
+    diag[L.D_SDOT] = sdot
+    diag[L.D_R1] = r1
+    diag[L.D_Q1] = q1
+
+
 @njit(cache=True)
 def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, cf, ns, dt, diag):
     """One 20 Hz step of the corrected paper controller for one vehicle.
@@ -178,21 +200,5 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     c[L.C_R1F] = r1f + dt * r1f_dot
     c[L.C_Q1F] = q1f + dt * q1f_dot
     c[L.C_VDF] = vdf + dt * vdf_dot
-    c[L.C_TAU] = tau_p + dt * sdot / sp
-    s_now = c[L.C_S]
-    c[L.C_S] = s_now + dt * sdot
-
-    diag[L.D_TAU] = tau_p
-    diag[L.D_S] = s_now
-    diag[L.D_X1] = x1
-    diag[L.D_Y1] = y1
-    diag[L.D_Z1] = z1
-    diag[L.D_PSIE] = psi_e
-    diag[L.D_THE] = th_e
-    diag[L.D_AY] = Ay
-    diag[L.D_AZ] = Az
-    diag[L.D_VBARD] = vdf
-    diag[L.D_SDOT] = sdot
-    diag[L.D_R1] = r1
-    diag[L.D_Q1] = q1
+    advance_target(c, diag, dt, tau_p, sdot, sp, x1, y1, z1, psi_e, th_e, Ay, Az, vdf, r1, q1)
     return Tx, My, Mz

@@ -47,7 +47,7 @@ from numba import njit
 
 from uuv_marl import params as P_
 from uuv_marl.control import layout as L
-from uuv_marl.control.paper import virtual_target_speed
+from uuv_marl.control.paper import advance_target, virtual_target_speed
 from uuv_marl.dynamics import saturate
 from uuv_marl.frame import position_error, velocity_angles, wrap
 from uuv_marl.paths import path_eval, path_geometry
@@ -85,21 +85,5 @@ def pid_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, cf,
     c[L.C_ITH] = min(max(c[L.C_ITH] + dt * e_th, -5.0), 5.0)
     c[L.C_IU] = min(max(c[L.C_IU] + dt * e_u, -5.0), 5.0)
     c[L.C_VDF] = u_d
-    c[L.C_TAU] = tau_p + dt * sdot / sp
-    s_now = c[L.C_S]
-    c[L.C_S] = s_now + dt * sdot
-
-    diag[L.D_TAU] = tau_p
-    diag[L.D_S] = s_now
-    diag[L.D_X1] = x1
-    diag[L.D_Y1] = y1
-    diag[L.D_Z1] = z1
-    diag[L.D_PSIE] = psi_e
-    diag[L.D_THE] = th_e
-    diag[L.D_AY] = 0.0
-    diag[L.D_AZ] = 0.0
-    diag[L.D_VBARD] = u_d
-    diag[L.D_SDOT] = sdot
-    diag[L.D_R1] = 0.0
-    diag[L.D_Q1] = 0.0
+    advance_target(c, diag, dt, tau_p, sdot, sp, x1, y1, z1, psi_e, th_e, 0.0, 0.0, u_d, 0.0, 0.0)
     return Tx, My, Mz
