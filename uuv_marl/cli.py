@@ -187,6 +187,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `uuv-marl scenarios | head`
+        sys.stderr.close()
+        return 0
     except Exception as exc:
         if not _is_user_error(exc):
             raise
