@@ -18,7 +18,7 @@ stays light (no numba, matplotlib or simulator until used).
 
 from __future__ import annotations
 
-import importlib
+from uuv_marl._lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -61,17 +61,4 @@ def _register_gym_envs() -> None:
 _register_gym_envs()
 
 
-def __getattr__(name: str):
-    if name in _SUBMODULES:
-        value = importlib.import_module(f"{__name__}.{name}")
-    else:
-        mod = _WHERE.get(name)
-        if mod is None:
-            raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-        value = getattr(importlib.import_module(mod), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE, _SUBMODULES)

@@ -10,7 +10,7 @@ Public names (imported lazily, so ``from uuv_marl.control import layout`` stays 
 
 from __future__ import annotations
 
-import importlib
+from uuv_marl._lazy import lazy_exports
 
 __all__ = [
     "ReferenceController",
@@ -35,14 +35,4 @@ _WHERE = {
 }
 
 
-def __getattr__(name: str):
-    mod = _WHERE.get(name)
-    if mod is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{mod}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE)
