@@ -5,13 +5,13 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass, field
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from uuv_marl import metrics as M
+from uuv_marl.sim import Trajectory
 
 
 class LinePath:
@@ -56,26 +56,7 @@ class LinePath:
         return ((p - self.p0) @ self.d) / self.speed
 
 
-@dataclass
-class FakeTrajectory:
-    scenario: object
-    paths: list
-    controller: str
-    t: np.ndarray
-    eta: np.ndarray
-    nu: np.ndarray
-    control: np.ndarray
-    tau_ref: np.ndarray
-    path_tau: np.ndarray
-    s: np.ndarray
-    gamma: np.ndarray
-    vbar_d: np.ndarray
-    errors: np.ndarray
-    los_arg: np.ndarray
-    aborted: bool = False
-    abort_reason: str | None = None
-    abort_time: float | None = None
-    extra: dict = field(default_factory=dict)
+FakeTrajectory = Trajectory  # the simulator's record type, filled by hand
 
 
 def make_traj(t_end=200.0, dt=0.5):
