@@ -9,6 +9,11 @@ Orientation errors use the velocity direction:
 
 These replace the paper's error kinematics (3), which drop the −c1 sin θ_F component of the
 frame's angular velocity.
+
+The hot path needs no path angles: R_F comes from the tangent p′ (:func:`path_axes`) and
+each orientation error is a single atan2 of rotated unit vectors
+(:func:`orientation_errors`), which also yields the cosines and sines the controller and
+the observations use (2 atan2 instead of 5 atan2 and 3 sin/cos pairs per vehicle-step).
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from uuv_marl.paths import path_eval, path_geometry
+from uuv_marl.paths import path_eval
 
 
 @njit(cache=True, inline="always")
@@ -28,48 +33,120 @@ def wrap(a):
 
 
 @njit(cache=True, inline="always")
-def position_error(x, y, z, px, py, pz, psi_f, theta_f):
-    """[x1, y1, z1] = R_Fᵀ (p − p_d): along-track, cross-track (starboard +), vertical (down +)."""
+def path_axes(dx, dy, dz):
+    """(cos ψ_F, sin ψ_F, cos θ_F, sin θ_F) of R_F = R_z(ψ_F) R_y(θ_F) straight from the
+    tangent p′ = (dx, dy, dz): ψ_F = atan2(y′, x′), θ_F = −atan2(z′, h), h = √(x′² + y′²),
+    without evaluating the angles (the same conventions at h = 0 and p′ = 0 as atan2)."""
+    h = math.sqrt(dx * dx + dy * dy)
+    sp = math.sqrt(h * h + dz * dz)
+    if h > 0.0:
+        cpf = dx / h
+        spf = dy / h
+    else:
+        cpf = 1.0
+        spf = 0.0
+    if sp > 0.0:
+        ctf = h / sp
+        stf = -dz / sp
+    else:
+        ctf = 1.0
+        stf = 0.0
+    return cpf, spf, ctf, stf
+
+
+@njit(cache=True, inline="always")
+def position_error(x, y, z, px, py, pz, cpf, spf, ctf, stf):
+    """[x1, y1, z1] = R_Fᵀ (p − p_d): along-track, cross-track (starboard +), vertical
+    (down +); R_F given by :func:`path_axes`."""
     dx = x - px
     dy = y - py
     dz = z - pz
-    cp = np.cos(psi_f)
-    sp = np.sin(psi_f)
-    ct = np.cos(theta_f)
-    st = np.sin(theta_f)
-    x1 = cp * ct * dx + sp * ct * dy - st * dz
-    y1 = -sp * dx + cp * dy
-    z1 = cp * st * dx + sp * st * dy + ct * dz
+    x1 = cpf * ctf * dx + spf * ctf * dy - stf * dz
+    y1 = -spf * dx + cpf * dy
+    z1 = cpf * stf * dx + spf * stf * dy + ctf * dz
     return x1, y1, z1
+
+
+@njit(cache=True, inline="always")
+def velocity_components(ct, st, u, v, w):
+    """(a, b, h): horizontal-forward a = u cθ + w sθ, down b = −u sθ + w cθ and the
+    horizontal speed h = √(a² + v²) of the body velocity (roll φ = 0)."""
+    a = u * ct + w * st
+    b = -u * st + w * ct
+    return a, b, math.sqrt(a * a + v * v)
+
+
+@njit(cache=True, inline="always")
+def orientation_errors(cps, sps, v, a, b, h, cpf, spf, ctf, stf):
+    """Heading and flight-path errors from the velocity direction (module docstring):
+    ψ_e = wrap(ψ + β_e − ψ_F) and θ_e = χ − θ_F, with their cosines and sines.
+
+    Each error is one atan2 of the rotated unit vectors (cos ψ = ``cps``, sin ψ = ``sps``,
+    (a, b, h) from :func:`velocity_components`, R_F from :func:`path_axes`); at zero
+    (horizontal) speed β_e = 0 (χ = 0), as atan2(0, 0).  Returns
+    (ψ_e, θ_e, cos ψ_e, sin ψ_e, cos θ_e, sin θ_e)."""
+    if h > 0.0:
+        cb = a / h
+        sb = v / h
+    else:
+        cb = 1.0
+        sb = 0.0
+    ch = cps * cb - sps * sb  # cos(ψ + β_e)
+    sh = sps * cb + cps * sb  # sin(ψ + β_e)
+    cpe = ch * cpf + sh * spf
+    spe = sh * cpf - ch * spf
+    vn = math.sqrt(h * h + b * b)
+    if vn > 0.0:
+        cx = h / vn  # cos χ
+        sx = -b / vn  # sin χ
+    else:
+        cx = 1.0
+        sx = 0.0
+    cte = cx * ctf + sx * stf
+    ste = sx * ctf - cx * stf
+    return math.atan2(spe, cpe), math.atan2(ste, cte), cpe, spe, cte, ste
+
+
+@njit(cache=True, inline="always")
+def target_errors(x, y, z, theta, psi, u, v, w, pe):
+    """The path-frame errors of a vehicle at its virtual target, shared by every law.
+
+    ``pe`` is :func:`uuv_marl.paths.path_eval` at the target.  Returns
+    (x1, y1, z1, ψ_e, θ_e, cos ψ_e, sin ψ_e, cos θ_e, sin θ_e, a, b, h, cos ψ_F, sin ψ_F,
+    cos θ_F, sin θ_F, cos θ, sin θ)."""
+    cpf, spf, ctf, stf = path_axes(pe[3], pe[4], pe[5])
+    x1, y1, z1 = position_error(x, y, z, pe[0], pe[1], pe[2], cpf, spf, ctf, stf)
+    ct = np.cos(theta)
+    st = np.sin(theta)
+    a, b, h = velocity_components(ct, st, u, v, w)
+    psi_e, th_e, cpe, spe, cte, ste = orientation_errors(
+        np.cos(psi), np.sin(psi), v, a, b, h, cpf, spf, ctf, stf
+    )
+    return (x1, y1, z1, psi_e, th_e, cpe, spe, cte, ste, a, b, h, cpf, spf, ctf, stf, ct, st)
 
 
 @njit(cache=True, inline="always")
 def velocity_angles(theta, u, v, w):
     """(β_e, χ, a, b, h): sideslip in the horizontal plane and flight-path angle."""
-    ct = np.cos(theta)
-    st = np.sin(theta)
-    a = u * ct + w * st
-    b = -u * st + w * ct
-    h = math.sqrt(a * a + v * v)
+    a, b, h = velocity_components(np.cos(theta), np.sin(theta), u, v, w)
     return math.atan2(v, a), math.atan2(-b, h), a, b, h
 
 
 @njit(cache=True, inline="always")
-def frame_errors(x, y, z, theta, psi, u, v, w, px, py, pz, psi_f, theta_f):
-    """Path-frame errors (x1, y1, z1, ψ_e, θ_e, β_e, χ) at one virtual-target point."""
-    x1, y1, z1 = position_error(x, y, z, px, py, pz, psi_f, theta_f)
-    beta, chi, a, b, h = velocity_angles(theta, u, v, w)
-    return x1, y1, z1, wrap(psi + beta - psi_f), chi - theta_f, beta, chi
+def frame_errors(x, y, z, theta, psi, u, v, w, pe):
+    """Path-frame errors (x1, y1, z1, ψ_e, θ_e, β_e, χ) at one virtual-target point
+    (``pe`` from :func:`uuv_marl.paths.path_eval`)."""
+    r = target_errors(x, y, z, theta, psi, u, v, w, pe)
+    a, b, h = r[9], r[10], r[11]
+    return r[0], r[1], r[2], r[3], r[4], math.atan2(v, a), math.atan2(-b, h)
 
 
 @njit(cache=True)
 def _errors_many(breaks, kinds, coef, nseg, eta, nu, tau, out):
     for j in range(eta.shape[0]):
         r = path_eval(breaks, kinds, coef, nseg, tau[j])
-        g = path_geometry(r[3], r[4], r[5], r[6], r[7], r[8])
         e = frame_errors(
-            eta[j, 0], eta[j, 1], eta[j, 2], eta[j, 3], eta[j, 4], nu[j, 0], nu[j, 1], nu[j, 2],
-            r[0], r[1], r[2], g[0], g[1],
+            eta[j, 0], eta[j, 1], eta[j, 2], eta[j, 3], eta[j, 4], nu[j, 0], nu[j, 1], nu[j, 2], r
         )  # fmt: skip
         for m in range(7):
             out[j, m] = e[m]

@@ -239,10 +239,15 @@ class _NoAliasCompiler(CompilerBase):
 
 def compile_twins(fn, name: str):
     """(parallel, serial) compilations of the Python function ``fn`` (see module doc)."""
-    par = njit(cache=True, parallel=True)(_named_copy(fn, f"{name}_parallel"))
-    # The serial twin is compiled like the parallel body: noalias arrays, numpy error model
-    # and no reference counting (NRT off: the kernels allocate nothing, and the incref /
-    # decref pairs of every array view made it ~2x slower per environment).
+    # Both twins: numpy error model (no zero-division checks) and no reference counting
+    # (NRT off: the kernels allocate nothing, and the incref / decref pairs of every array
+    # view made the serial loop ~2x slower per environment; in the parallel one both
+    # threads also contend for the same atomic reference counts).  Measured at 4096 envs
+    # on 2 cores: ~10 % from the error model, ~10 % from NRT off.
+    par = njit(cache=True, parallel=True, error_model="numpy", _nrt=False)(
+        _named_copy(fn, f"{name}_parallel")
+    )
+    # The serial twin also gets noalias arrays (parallel=True gives its outlined body that).
     ser = njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler, _nrt=False)(
         _named_copy(fn, f"{name}_seq")
     )

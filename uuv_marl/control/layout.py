@@ -33,7 +33,9 @@ NC = 8
 # ---- diagnostics D (B, N, ND)
 D_X1, D_Y1, D_Z1, D_PSIE, D_THE, D_AY, D_AZ, D_VBARD, D_SDOT, D_R1, D_Q1 = range(11)
 D_TAU, D_S = 11, 12  # virtual target τ_i and s_i used at this sample
-ND = 13
+D_CPSIE, D_SPSIE, D_CTHE, D_STHE = 13, 14, 15, 16  # cos/sin of ψ_e and θ_e (observations)
+D_C1, D_C2, D_SP = 17, 18, 19  # path curvatures c1, c2 and |p′| at τ_i (observations)
+ND = 20
 
 CTRL_PAPER = 0
 CTRL_PID = 1

@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from uuv_marl.control import layout as L
 from uuv_marl.dynamics import damping, kinematics, masses, saturate, sway_heave_accel
-from uuv_marl.frame import position_error, velocity_angles, wrap
-from uuv_marl.paths import path_eval, path_geometry
+from uuv_marl.frame import target_errors
+from uuv_marl.paths import path_curvature, path_eval
 
 
 @njit(cache=True, inline="always")
@@ -41,15 +40,16 @@ def los_pitch(k2, eps2, z1):
 
 
 @njit(cache=True, inline="always")
-def virtual_target_speed(vbar, psi_e, theta_e, k5, x1):
-    """Virtual-target law (8): ṡ = v̄ cos ψ_e cos θ_e + k5 x1 (may be negative)."""
-    return vbar * np.cos(psi_e) * np.cos(theta_e) + k5 * x1
+def virtual_target_speed(vbar, cos_psi_e, cos_theta_e, k5, x1):
+    """Virtual-target law (8): ṡ = v̄ cos ψ_e cos θ_e + k5 x1 (may be negative); takes the
+    cosines (:func:`uuv_marl.frame.orientation_errors` yields them)."""
+    return vbar * cos_psi_e * cos_theta_e + k5 * x1
 
 
 @njit(cache=True, inline="always")
-def yaw_rate_law(theta, k3, psi_e, dpsi, beta_dot, c1, sdot, dpsi_dot):
+def yaw_rate_law(cos_theta, k3, psi_e, dpsi, beta_dot, c1, sdot, dpsi_dot):
     """Kinematic yaw law (6)/(27): r1 = cθ(−k3(ψ_e − δψ) − β̇ + c1 ṡ + δ̇ψ)."""
-    return np.cos(theta) * (-k3 * (psi_e - dpsi) - beta_dot + c1 * sdot + dpsi_dot)
+    return cos_theta * (-k3 * (psi_e - dpsi) - beta_dot + c1 * sdot + dpsi_dot)
 
 
 @njit(cache=True, inline="always")
@@ -87,19 +87,27 @@ def surface_moment(m, x1f_dot, k, x, x1f, d):
 
 
 @njit(cache=True, inline="always")
-def advance_target(c, diag, dt, tau_p, sdot, sp, x1, y1, z1, psi_e, th_e, Ay, Az, vbard, r1, q1):
+def advance_target(c, diag, dt, tau_p, sdot, c1, c2, sp, e, Ay, Az, vbard, r1, q1):
     """Advance the virtual target by forward Euler (τ̇ = ṡ/|p′|, ṡ from (8)) and write the
-    sample's diagnostics; shared by the paper law and the PID autopilot."""
+    sample's diagnostics (``e``: :func:`uuv_marl.frame.target_errors`); shared by the
+    paper law and the PID autopilot."""
     c[L.C_TAU] = tau_p + dt * sdot / sp
     s_now = c[L.C_S]
     c[L.C_S] = s_now + dt * sdot
     diag[L.D_TAU] = tau_p
     diag[L.D_S] = s_now
-    diag[L.D_X1] = x1
-    diag[L.D_Y1] = y1
-    diag[L.D_Z1] = z1
-    diag[L.D_PSIE] = psi_e
-    diag[L.D_THE] = th_e
+    diag[L.D_X1] = e[0]
+    diag[L.D_Y1] = e[1]
+    diag[L.D_Z1] = e[2]
+    diag[L.D_PSIE] = e[3]
+    diag[L.D_THE] = e[4]
+    diag[L.D_CPSIE] = e[5]
+    diag[L.D_SPSIE] = e[6]
+    diag[L.D_CTHE] = e[7]
+    diag[L.D_STHE] = e[8]
+    diag[L.D_C1] = c1
+    diag[L.D_C2] = c2
+    diag[L.D_SP] = sp
     diag[L.D_AY] = Ay
     diag[L.D_AZ] = Az
     diag[L.D_VBARD] = vbard
@@ -119,13 +127,11 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     """
     tau_p = c[L.C_TAU]
     pe = path_eval(br, kd, cf, ns, tau_p)
-    psi_f, th_f, c1, c2, sp = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
-    x1, y1, z1 = position_error(x, y, z, pe[0], pe[1], pe[2], psi_f, th_f)
-    beta, chi, a, b, h = velocity_angles(th, u, v, w)
-    psi_e = wrap(ps + beta - psi_f)
-    th_e = chi - th_f
+    c1, c2, sp = path_curvature(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
+    e = target_errors(x, y, z, th, ps, u, v, w, pe)
+    x1, y1, z1, psi_e, th_e, cpe, spe, cte, ste, a, b, h, cpf, spf, ctf, stf, ct, st = e
     vbar = math.sqrt(u * u + v * v + w * w)
-    sdot = virtual_target_speed(vbar, psi_e, th_e, g[L.K5], x1)
+    sdot = virtual_target_speed(vbar, cpe, cte, g[L.K5], x1)
     dpsi, Ay, dAy = los_yaw(g[L.K1], g[L.EPS1], y1)
     dth, Az, dAz = los_pitch(g[L.K2], g[L.EPS2], z1)
 
@@ -145,8 +151,6 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     udot = (Tx - d_u) / m_u  # from the thrust actually commanded
 
     # analytic sideslip and flight-path-angle rates (DESIGN.md §4)
-    ct = np.cos(th)
-    st = np.sin(th)
     adot = udot * ct + wdm * st + b * q
     av2 = max(a * a + v * v, 1e-12)
     beta_dot = (a * vdm - v * adot) / av2
@@ -165,10 +169,6 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     rx = xd - tx_ * sdot
     ry = yd - ty_ * sdot
     rz = zd - tz_ * sdot
-    cpf = np.cos(psi_f)
-    spf = np.sin(psi_f)
-    ctf = np.cos(th_f)
-    stf = np.sin(th_f)
     wx = -c1 * stf * sdot
     wy = c2 * sdot
     wz = c1 * ctf * sdot
@@ -177,7 +177,7 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     dpsi_dot = -dAy * y1dot / math.sqrt(max(1.0 - Ay * Ay, 1e-12))
     dth_dot = dAz * z1dot / math.sqrt(max(1.0 - Az * Az, 1e-12))
 
-    r1 = yaw_rate_law(th, g[L.K3], psi_e, dpsi, beta_dot, c1, sdot, dpsi_dot)
+    r1 = yaw_rate_law(ct, g[L.K3], psi_e, dpsi, beta_dot, c1, sdot, dpsi_dot)
     q1 = pitch_rate_law(g[L.K4], th_e, dth, c2, sdot, dth_dot, alpha_dot)
     r1 = saturate(r1, g[L.RATE_CAP])
     q1 = saturate(q1, g[L.RATE_CAP])
@@ -200,5 +200,5 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     c[L.C_R1F] = r1f + dt * r1f_dot
     c[L.C_Q1F] = q1f + dt * q1f_dot
     c[L.C_VDF] = vdf + dt * vdf_dot
-    advance_target(c, diag, dt, tau_p, sdot, sp, x1, y1, z1, psi_e, th_e, Ay, Az, vdf, r1, q1)
+    advance_target(c, diag, dt, tau_p, sdot, c1, c2, sp, e, Ay, Az, vdf, r1, q1)
     return Tx, My, Mz

@@ -49,7 +49,7 @@ from uuv_marl import params as P_
 from uuv_marl.control import layout as L
 from uuv_marl.control.paper import advance_target, virtual_target_speed
 from uuv_marl.dynamics import saturate
-from uuv_marl.frame import position_error, velocity_angles, wrap
+from uuv_marl.frame import target_errors, wrap
 from uuv_marl.paths import path_eval, path_geometry
 
 
@@ -59,12 +59,10 @@ def pid_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, cf,
     tau_p = c[L.C_TAU]
     pe = path_eval(br, kd, cf, ns, tau_p)
     psi_f, th_f, c1, c2, sp = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
-    x1, y1, z1 = position_error(x, y, z, pe[0], pe[1], pe[2], psi_f, th_f)
-    beta, chi, a, b, h = velocity_angles(th, u, v, w)
+    e = target_errors(x, y, z, th, ps, u, v, w, pe)
+    x1, y1, z1, cpe, cte = e[0], e[1], e[2], e[5], e[7]
     vbar = math.sqrt(u * u + v * v + w * w)
-    psi_e = wrap(ps + beta - psi_f)
-    th_e = chi - th_f
-    sdot = virtual_target_speed(vbar, psi_e, th_e, g[L.K5], x1)
+    sdot = virtual_target_speed(vbar, cpe, cte, g[L.K5], x1)
 
     la = g[L.LOOKAHEAD]
     psi_d = psi_f + math.atan(-y1 / la)
@@ -85,5 +83,5 @@ def pid_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, cf,
     c[L.C_ITH] = min(max(c[L.C_ITH] + dt * e_th, -5.0), 5.0)
     c[L.C_IU] = min(max(c[L.C_IU] + dt * e_u, -5.0), 5.0)
     c[L.C_VDF] = u_d
-    advance_target(c, diag, dt, tau_p, sdot, sp, x1, y1, z1, psi_e, th_e, 0.0, 0.0, u_d, 0.0, 0.0)
+    advance_target(c, diag, dt, tau_p, sdot, c1, c2, sp, e, 0.0, 0.0, u_d, 0.0, 0.0)
     return Tx, My, Mz

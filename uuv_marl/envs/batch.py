@@ -131,7 +131,8 @@ class BatchEnv:
         self.w = weight_vector(sc.reward)
         self.failure_penalty = float(sc.episode.failure_penalty)
         B, N = self.B, self.N
-        self.obs = np.zeros((B, N, OBS_DIM))
+        # float32, like every observation space: the kernel rounds once, adapters copy
+        self.obs = np.zeros((B, N, OBS_DIM), dtype=np.float32)
         self.prev_action = np.zeros((B, N, 3))
         self.action = np.zeros((B, N, 3))
         self.reward = np.zeros((B, N))

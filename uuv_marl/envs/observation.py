@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from uuv_marl.control import layout as L
@@ -78,10 +77,10 @@ def vehicle_observation(
     _put(o, 0, d[L.D_X1] / 10.0)
     _put(o, 1, d[L.D_Y1] / 10.0)
     _put(o, 2, d[L.D_Z1] / 10.0)
-    _put(o, 3, np.sin(d[L.D_PSIE]))
-    _put(o, 4, np.cos(d[L.D_PSIE]))
-    _put(o, 5, np.sin(d[L.D_THE]))
-    _put(o, 6, np.cos(d[L.D_THE]))
+    _put(o, 3, d[L.D_SPSIE])
+    _put(o, 4, d[L.D_CPSIE])
+    _put(o, 5, d[L.D_STHE])
+    _put(o, 6, d[L.D_CTHE])
     _put(o, 7, mu - G[i, L.V_D])
     _put(o, 8, mv / 0.5)
     _put(o, 9, mw / 0.5)
@@ -89,13 +88,11 @@ def vehicle_observation(
     _put(o, 11, mr / 0.2)
     _put(o, 12, math.sqrt(mu * mu + mv * mv + mw * mw) - d[L.D_VBARD])
     tau0 = d[L.D_TAU]
-    pe = path_eval(br[i], kd[i], cf[i], ns[i], tau0)
-    g0 = path_curvature(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
-    sp = max(g0[2], 1e-9)
+    sp = max(d[L.D_SP], 1e-9)
     for m in range(3):
         ahead = 0.0 if m == 0 else (10.0 if m == 1 else 30.0)
-        if m == 0:
-            c1, c2 = g0[0], g0[1]
+        if m == 0:  # at the target: the controller's path geometry of this sample
+            c1, c2 = d[L.D_C1], d[L.D_C2]
         else:
             pa = path_eval(br[i], kd[i], cf[i], ns[i], tau0 + ahead / sp)
             ga = path_curvature(pa[3], pa[4], pa[5], pa[6], pa[7], pa[8])

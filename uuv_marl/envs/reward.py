@@ -19,8 +19,8 @@ import numpy as np
 from numba import njit, prange
 
 from uuv_marl.control import layout as L
-from uuv_marl.frame import frame_errors
-from uuv_marl.paths import path_eval, path_geometry
+from uuv_marl.frame import target_errors
+from uuv_marl.paths import path_eval
 
 TERM_NAMES = (
     "cross_track",
@@ -49,7 +49,7 @@ def vehicle_reward(
 
     ``exact_diag``: the controller's diagnostics ``D[b, i]`` were computed this step from
     the *true* state (no sensor noise), at the same virtual target and with the same
-    functions (:func:`uuv_marl.frame.frame_errors`), so its errors are bit-identical to
+    functions (:func:`uuv_marl.frame.target_errors`), so its errors are bit-identical to
     recomputing them here and are reused.
     """
     N = eta.shape[1]
@@ -61,10 +61,8 @@ def vehicle_reward(
     else:
         t = D[b, i, L.D_TAU]
         pe = path_eval(br[i], kd[i], cf[i], ns[i], t)
-        g = path_geometry(pe[3], pe[4], pe[5], pe[6], pe[7], pe[8])
-        x1, y1, z1, psi_e, th_e, beta, chi = frame_errors(
-            e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], pe[0], pe[1], pe[2], g[0], g[1]
-        )
+        r = target_errors(e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], pe)
+        x1, y1, z1, psi_e, th_e = r[0], r[1], r[2], r[3], r[4]
     gi = C[b, i, L.C_S] / G[i, L.ELL]
     acc = 0.0
     for j in range(N):

@@ -31,8 +31,10 @@ Episode End
     True).  Finished environments are reset automatically; ``infos[k]`` then holds
     ``terminal_observation`` (the observation before the reset), ``TimeLimit.truncated``,
     ``episode_cost_terms`` (dict of the vehicle's summed weighted reward terms, as
-    costs ≥ 0), ``failure`` (cause string, "" if none) and ``energy_J``.  Other steps get
-    empty info dicts.
+    costs ≥ 0), ``failure`` (cause string, "" if none) and ``energy_J``.  Every other
+    entry of ``infos`` is one shared, read-only empty dict (:class:`EmptyInfo`): building
+    B·N fresh dicts per step cost more than the simulation step at 4096 environments.
+    Copy it (``dict(info)``) before adding keys; writing to it raises ``TypeError``.
 
 Seeding
     ``seed(s)`` and ``set_options(o)`` take effect at the next ``reset()``; all randomness
@@ -60,10 +62,36 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from uuv_marl.envs.batch import BatchEnv
 from uuv_marl.envs.reward import TERM_NAMES
 
-__all__ = ["UUVVecEnv", "make_vec_env"]
+__all__ = ["EmptyInfo", "UUVVecEnv", "make_vec_env"]
 
 #: Options accepted by :meth:`UUVVecEnv.set_options` (applied at the next reset).
 OPTION_KEYS = ("alpha",)
+
+
+class EmptyInfo(dict):
+    """The read-only empty ``info`` shared by all sub-environments that did not finish.
+
+    It is a ``dict`` (``isinstance`` checks, ``.get``, ``in`` and ``.copy()`` work as
+    usual); every mutating method raises ``TypeError`` naming the fix.
+    """
+
+    __slots__ = ()
+
+    def _readonly(self, *args, **kwargs):
+        raise TypeError(
+            "UUVVecEnv infos: the info of a sub-environment that did not finish this step "
+            "is one shared read-only empty dict; copy it first (info = dict(info))"
+        )
+
+    __setitem__ = __delitem__ = __ior__ = _readonly
+    update = setdefault = pop = popitem = clear = _readonly
+
+    def __reduce__(self):
+        return (EmptyInfo, ())
+
+
+#: The one shared instance (see :class:`EmptyInfo`).
+EMPTY_INFO = EmptyInfo()
 
 
 class UUVVecEnv(VecEnv):
@@ -111,7 +139,6 @@ class UUVVecEnv(VecEnv):
         self._ep_terms = np.zeros((self.B, self.N, len(TERM_NAMES)))
         self._ep_energy = np.zeros((self.B, self.N))
         self._ep_apen = np.zeros((self.B, self.N))
-        self._obs = np.zeros((self.num_envs, self.env.obs_dim), dtype=np.float32)
         self._rew = np.zeros(self.num_envs, dtype=np.float32)
         self._dones = np.zeros(self.num_envs, dtype=bool)
 
@@ -122,8 +149,8 @@ class UUVVecEnv(VecEnv):
         return self._rng
 
     def _flat_obs(self) -> np.ndarray:
-        np.copyto(self._obs, self.env.obs.reshape(self.num_envs, -1), casting="unsafe")
-        return self._obs
+        """(B·N, D) float32 view of the batch's observations (no copy)."""
+        return self.env.obs.reshape(self.num_envs, -1)
 
     def _apply_options(self) -> None:
         opts = self._pending_options
@@ -180,7 +207,7 @@ class UUVVecEnv(VecEnv):
             self._ep_apen += pen
         done_b = terminated | truncated
         obs = self._flat_obs()
-        infos: list[dict] = [{} for _ in range(self.num_envs)]
+        infos: list[dict] = [EMPTY_INFO] * self.num_envs
         if done_b.any():
             self._dones.reshape(self.B, self.N)[...] = done_b[:, None]
             for b in np.flatnonzero(done_b):
