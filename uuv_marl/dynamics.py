@@ -170,17 +170,27 @@ def rk4_vehicle(P, eta, nu, tau, cur, tau_lim, dt):
     nu[4] = s[9]
 
 
+@njit(cache=True, inline="always")
+def plant_params(P, b, i):
+    """Parameter row of vehicle i in environment b: ``P`` is (B, N, n_params) per vehicle,
+    or (1, 1, n_params) shared by all (then row [0, 0])."""
+    if P.shape[0] == 1 and P.shape[1] == 1:
+        return P[0, 0]
+    return P[b, i]
+
+
 @njit(cache=True, parallel=True)
 def rk4_batch(eta, nu, tau, P, cur, tau_lim, dt):
     """Advance a batch in place.
 
-    Shapes: η, ν (B, N, 5); τ (B, N, 3); P (B, N, n_params); current (B, 3) in NED;
-    tau_lim (3,) actuator limits (``inf`` = none).
+    Shapes: η, ν (B, N, 5); τ (B, N, 3); P (B, N, n_params), or (1, 1, n_params) shared
+    (:func:`plant_params`); current (B, 3) in NED; tau_lim (3,) actuator limits
+    (``inf`` = none).
     """
     B, N = eta.shape[0], eta.shape[1]
     for b in prange(B):
         for i in range(N):
-            rk4_vehicle(P[b, i], eta[b, i], nu[b, i], tau[b, i], cur[b], tau_lim, dt)
+            rk4_vehicle(plant_params(P, b, i), eta[b, i], nu[b, i], tau[b, i], cur[b], tau_lim, dt)
 
 
 def eta_dot(eta: np.ndarray, nu: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ from numba.core.compiler import CompilerBase, DefaultPassBuilder
 from uuv_marl.control import layout as L
 from uuv_marl.control.paper import paper_control
 from uuv_marl.control.pid import pid_control
-from uuv_marl.dynamics import rk4_vehicle
+from uuv_marl.dynamics import plant_params, rk4_vehicle
 from uuv_marl.residual import compose_component
 
 #: Failure causes (index = code).  0 means no failure.
@@ -137,9 +137,9 @@ def env_processes(b, C, A, ell, recv, use_recv, cur, cur_mean, gm, gm_z, gm_c1, 
 
 @njit(cache=True, inline="always")
 def env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_lim, dt, tau_ref,
-              tau_out, write_act, prev_act):  # fmt: skip
+              tau_out, write_act):  # fmt: skip
     """Phase 2 for environment ``b``: compose (action clipped to [−1, 1]) and one RK4 step.
-    ``write_act``: also store the clipped action back into ``act`` and into ``prev_act``."""
+    ``write_act``: also store the clipped action (0 if not ``use_act``) back into ``act``."""
     for i in range(eta.shape[1]):
         tr = tau_ref[b, i]
         to = tau_out[b, i]
@@ -151,9 +151,8 @@ def env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_l
                 a = -1.0
             if write_act:
                 act[b, i, j] = a
-                prev_act[b, i, j] = a
             to[j] = compose_component(tr[j], a, mode, alpha, tau_max[j], tau_lim[j])
-        rk4_vehicle(Pplant[b, i], eta[b, i], nu[b, i], to, cur[b], tau_lim, dt)
+        rk4_vehicle(plant_params(Pplant, b, i), eta[b, i], nu[b, i], to, cur[b], tau_lim, dt)
 
 
 @njit(cache=True, inline="always")
@@ -187,7 +186,8 @@ def _step_impl(
     """Advance (or just re-measure) every ``active`` environment in place: phases 1-3 of
     the module docstring, then (``do_proc``) t += dt, steps += 1.
 
-    Shapes: η, ν (B, N, 5); C (B, N, NC); D (B, N, ND); Pplant (B, N, n_params);
+    Shapes: η, ν (B, N, 5); C (B, N, NC); D (B, N, ND); Pplant (B, N, n_params) or
+    (1, 1, n_params) shared;
     Pm (n_params,); G (N, NG); paths packed per vehicle (br, kd, cf, ns); A (N, N);
     deg, ell (N,); recv (B, N, N) the γ_j last received by i (used if ``use_recv``, else γ
     is exchanged ideally); ce (B, N) output (D⁻¹Lγ)_i; noise (B, N, 10) standard normals
@@ -205,7 +205,7 @@ def _step_impl(
                           use_gm, hist, drop, dropout)  # fmt: skip
         if do_apply:
             env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_lim, dt,
-                      tau_ref, tau_out, False, act)  # fmt: skip
+                      tau_ref, tau_out, False)  # fmt: skip
         if do_control:
             env_control(b, eta, nu, C, D, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce,
                         noise, use_noise, sigma, ctrl_kind, dt, tau_ref)  # fmt: skip

@@ -44,6 +44,10 @@ class BatchSim:
     Arrays (all float64, C-contiguous, updated in place): ``eta``/``nu`` (B, N, 5),
     ``ctrl`` (B, N, NC) controller states, ``diag`` (B, N, ND) diagnostics of the last
     step, ``tau_ref``/``tau`` (B, N, 3) reference and applied control of the last step.
+    ``Pplant`` holds the plant parameters: (B, N, n_params) when the scenario randomises
+    them (``disturbances.mismatch.p > 0``), else (1, 1, n_params) shared by every vehicle
+    (:func:`uuv_marl.dynamics.plant_params` picks the row; 224 fewer bytes per vehicle to
+    stream each step).
     """
 
     def __init__(
@@ -92,7 +96,11 @@ class BatchSim:
         self.nu = np.zeros((B, N, 5))
         self.ctrl = np.zeros((B, N, L.NC))
         self.diag = np.zeros((B, N, L.ND))
-        self.Pplant = np.zeros((B, N, P_.N_PARAMS))
+        self._per_vehicle_params = d.mismatch.p > 0
+        if self._per_vehicle_params:
+            self.Pplant = np.zeros((B, N, P_.N_PARAMS))
+        else:
+            self.Pplant = np.ascontiguousarray(self.Pm, dtype=np.float64).reshape(1, 1, -1).copy()
         self.cur = np.zeros((B, 3))
         self.cur_mean = np.zeros((B, 3))
         self.gm = np.zeros((B, 2))
@@ -156,10 +164,11 @@ class BatchSim:
             h = np.deg2rad(d.init.heading_deg)
             eta[:, :, 4] += rng.uniform(-h, h, (k, N))
         nu = np.broadcast_to(self._nu0, (k, N, 5)).copy()
-        Pp = np.broadcast_to(self.Pm, (k, N, P_.N_PARAMS)).copy()
-        if d.mismatch.p > 0:
+        if self._per_vehicle_params:
+            Pp = np.broadcast_to(self.Pm, (k, N, P_.N_PARAMS)).copy()
             p = d.mismatch.p
             Pp[:, :, P_.HYDRO_INDICES] *= rng.uniform(1 - p, 1 + p, (k, N, P_.HYDRO_INDICES.size))
+            self.Pplant[idx] = Pp
         cur = np.zeros((k, 3))
         if d.current.enabled:
             if d.current.direction is None:
@@ -176,7 +185,6 @@ class BatchSim:
         C[:, :, L.C_VDF] = self.scenario.coordination.v_D
         self.eta[idx] = eta
         self.nu[idx] = nu
-        self.Pplant[idx] = Pp
         self.cur_mean[idx] = cur
         self.cur[idx] = cur
         self.gm[idx] = 0.0

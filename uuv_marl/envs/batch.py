@@ -33,16 +33,16 @@ def _env_step_impl(
     use_noise, sigma, cur, cur_mean, gm, gm_z, gm_c1, gm_c2, use_gm, hist, drop, dropout, act,
     use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out, t, steps,
     do_proc, do_apply, do_control, active, env_on, obs_on, w, path_tau_max, max_dist,
-    max_pitch, n_steps, penalty, prev_act, reward, terms, extra, failure, terminated,
-    truncated, obs,
+    max_pitch, n_steps, penalty, reward, terms, extra, ep_cost, ep_energy, failure,
+    terminated, truncated, obs,
 ):  # fmt: skip
     """The whole env step in one compiled call, per ``active`` environment b:
     the simulator phases of :mod:`uuv_marl.kernel` (with ``env_on`` the clipped action is
-    stored in ``act`` and ``prev_act``), then (``env_on``) rewards,
-    failure codes, termination, truncation and the failure penalty, then (``obs_on``)
-    observations.  Env outputs: prev_act (B, N, 3), reward (B, N), terms
-    (B, N, N_TERMS), extra (B, N, 5), failure (B, N) int64, terminated / truncated (B,)
-    bool, obs (B, N, OBS_DIM)."""
+    stored back in ``act``: the observation's previous action), then (``env_on``)
+    rewards, episode sums, failure codes, termination, truncation and the failure penalty,
+    then (``obs_on``) observations.  Env outputs: reward (B, N), terms (B, N, N_TERMS),
+    extra (B, N, 5), ep_cost (B, N, N_TERMS) += −terms, ep_energy (B, N) += energy_J,
+    failure (B, N) int64, terminated / truncated (B,) bool, obs (B, N, OBS_DIM)."""
     B = eta.shape[0]
     N = eta.shape[1]
     for b in prange(B):
@@ -53,7 +53,7 @@ def _env_step_impl(
                           use_gm, hist, drop, dropout)  # fmt: skip
         if do_apply:
             env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_lim, dt,
-                      tau_ref, tau_out, env_on, prev_act)  # fmt: skip
+                      tau_ref, tau_out, env_on)  # fmt: skip
         if do_control:
             env_control(b, eta, nu, C, D, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce,
                         noise, use_noise, sigma, ctrl_kind, dt, tau_ref)  # fmt: skip
@@ -67,6 +67,9 @@ def _env_step_impl(
                     b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau_out, tau_max, tau_lim,
                     w, dt, reward, terms, extra, not use_noise,
                 )  # fmt: skip
+                for k in range(terms.shape[2]):
+                    ep_cost[b, i, k] -= terms[b, i, k]
+                ep_energy[b, i] += extra[b, i, 0]
                 code = failure_code(
                     eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], max_dist, max_pitch
                 )
@@ -87,7 +90,7 @@ def _env_step_impl(
             for i in range(N):
                 vehicle_observation(
                     b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br,
-                    kd, cf, ns, tau_ref, tau_max, prev_act, tfrac, obs,
+                    kd, cf, ns, tau_ref, tau_max, act, tfrac, obs,
                 )  # fmt: skip
 
 
@@ -133,11 +136,12 @@ class BatchEnv:
         B, N = self.B, self.N
         # float32, like every observation space: the kernel rounds once, adapters copy
         self.obs = np.zeros((B, N, OBS_DIM), dtype=np.float32)
-        self.prev_action = np.zeros((B, N, 3))
-        self.action = np.zeros((B, N, 3))
+        self.action = np.zeros((B, N, 3))  # the last clipped action (also observed)
         self.reward = np.zeros((B, N))
         self.terms = np.zeros((B, N, N_TERMS))
         self.extra = np.zeros((B, N, len(EXTRA_NAMES)))
+        self.ep_cost = np.zeros((B, N, N_TERMS))  # episode sums of the weighted costs ≥ 0
+        self.ep_energy = np.zeros((B, N))  # episode sum of energy_J
         self.failure = np.zeros((B, N), dtype=np.int64)
         self.terminated = np.zeros(B, dtype=bool)
         self.truncated = np.zeros(B, dtype=bool)
@@ -148,8 +152,8 @@ class BatchEnv:
             pick(_ENV_STEP, B),
             (
                 np.ascontiguousarray(self.w, dtype=np.float64), s.bank.tau_max, s.max_dist,
-                s._max_pitch, int(self.n_steps), self.failure_penalty, self.prev_action,
-                self.reward, self.terms, self.extra, self.failure, self.terminated,
+                s._max_pitch, int(self.n_steps), self.failure_penalty, self.reward, self.terms,
+                self.extra, self.ep_cost, self.ep_energy, self.failure, self.terminated,
                 self.truncated, self.obs,
             ),
         )  # fmt: skip
@@ -160,7 +164,7 @@ class BatchEnv:
         build_observations(
             s.eta, s.nu, s.noise, s.sigma, s.use_noise, s.diag, s.ctrl, s.G, s.ce, s.recv,
             s.use_recv, s.A, s.bank.breaks, s.bank.kinds, s.bank.coef, s.bank.nseg, s.tau_ref,
-            s.tau_max, self.prev_action, s.steps / self.n_steps, active, self.obs,
+            s.tau_max, self.action, s.steps / self.n_steps, active, self.obs,
         )  # fmt: skip
 
     def reset(self, rng: np.random.Generator, envs=None) -> np.ndarray:
@@ -168,7 +172,9 @@ class BatchEnv:
         active = self._all if envs is None else np.zeros(self.B, dtype=np.bool_)
         if envs is not None:
             active[envs] = True
-        self.prev_action[active] = 0.0
+        self.action[active] = 0.0
+        self.ep_cost[active] = 0.0
+        self.ep_energy[active] = 0.0
         self.failure[active] = F_OK
         self.terminated[active] = False
         self.truncated[active] = False
@@ -186,7 +192,8 @@ class BatchEnv:
         if action is None or mode == "reference":
             self.sim._advance(rng, self.action, False, MODES[mode], True)
         else:
-            np.copyto(self.action, action)  # clipped to [-1, 1] in the kernel
+            if action is not self.action:  # (the VecEnv writes into it directly)
+                np.copyto(self.action, action)  # clipped to [-1, 1] in the kernel
             self.sim._advance(rng, self.action, True, MODES[mode], True)
         return self.obs, self.reward, self.terminated, self.truncated, self.failure
 

@@ -135,9 +135,6 @@ class UUVVecEnv(VecEnv):
         self._rng = np.random.default_rng(seed)
         self._pending_seed: int | None = None
         self._pending_options: dict = {}
-        self._actions = np.zeros((self.B, self.N, 3))
-        self._ep_terms = np.zeros((self.B, self.N, len(TERM_NAMES)))
-        self._ep_energy = np.zeros((self.B, self.N))
         self._ep_apen = np.zeros((self.B, self.N))
         self._rew = np.zeros(self.num_envs, dtype=np.float32)
         self._dones = np.zeros(self.num_envs, dtype=bool)
@@ -165,8 +162,6 @@ class UUVVecEnv(VecEnv):
             self._pending_seed = None
         self._apply_options()
         self.env.reset(self._rng)
-        self._ep_terms[...] = 0.0
-        self._ep_energy[...] = 0.0
         self._ep_apen[...] = 0.0
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return self._flat_obs().copy()
@@ -193,13 +188,13 @@ class UUVVecEnv(VecEnv):
         self._pending_options.update(options)
 
     def step_async(self, actions: np.ndarray) -> None:
-        np.copyto(self._actions, np.asarray(actions).reshape(self.B, self.N, 3), casting="unsafe")
+        # straight into the batch's action buffer (float64; clipped in the kernel)
+        act = self.env.action
+        np.copyto(act, np.asarray(actions).reshape(act.shape), casting="unsafe")
 
     def step_wait(self):
         env = self.env
-        _, reward, terminated, truncated, _ = env.step(self._rng, self._actions)
-        self._ep_terms -= env.terms
-        self._ep_energy += env.extra[:, :, 0]
+        _, reward, terminated, truncated, _ = env.step(self._rng, env.action)
         np.copyto(self._rew, reward.reshape(-1), casting="unsafe")
         if self.action_penalty > 0.0:
             pen = self.action_penalty * np.square(env.action).sum(axis=2)
@@ -219,14 +214,12 @@ class UUVVecEnv(VecEnv):
                         "terminal_observation": obs[k].copy(),
                         "TimeLimit.truncated": trunc,
                         "episode_cost_terms": dict(
-                            zip(TERM_NAMES, self._ep_terms[b, i].tolist(), strict=True)
+                            zip(TERM_NAMES, env.ep_cost[b, i].tolist(), strict=True)
                         ),
-                        "energy_J": float(self._ep_energy[b, i]),
+                        "energy_J": float(env.ep_energy[b, i]),
                         "action_penalty": float(self._ep_apen[b, i]),
                         "failure": causes[i],
                     }
-            self._ep_terms[done_b] = 0.0
-            self._ep_energy[done_b] = 0.0
             self._ep_apen[done_b] = 0.0
             env.reset(self._rng, done_b)
             obs = self._flat_obs()
