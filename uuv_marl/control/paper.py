@@ -116,7 +116,7 @@ def advance_target(c, diag, dt, tau_p, sdot, c1, c2, sp, e, Ay, Az, vbard, r1, q
     diag[L.D_Q1] = q1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, cf, ns, dt, diag):
     """One 20 Hz step of the corrected paper controller for one vehicle.
 
