@@ -12,8 +12,10 @@ Keys of the JSON report (``--json OUT``):
   (:class:`uuv_marl.rl.vec_env.UUVVecEnv`, paper_v0, reference controller included),
   B ∈ {1, 64, 1024, 4096} batched environments × 5 vehicles;
 - ``rk4_ceiling_vehicle_steps_per_s``: {B: vehicle-steps/s} of the bare compiled RK4
-  (:func:`uuv_marl.dynamics.rk4_batch`, same model) at the same sizes, and
-  ``ratio_vs_rk4_ceiling`` {B: batched / ceiling};
+  (:func:`uuv_marl.dynamics.rk4_batch`, same model and parameter layout) at the same
+  sizes, and ``ratio_vs_rk4_ceiling`` {B: batched / ceiling}.  The two are timed in
+  alternating repeats (VecEnv, RK4, VecEnv, ...) and the ratio is the median of the
+  per-pair ratios, so a drift of the machine's speed cancels;
 - ``ppo_env_share``: fraction of SB3 PPO ``learn()`` wall time spent in the VecEnv
   (``reset`` + ``step_async`` + ``step_wait``) on paper_disturbed_v0 with the project's
   PPO hyperparameters (``agents/hyperparams/ppo.yml``), for a short run (two rollouts and
@@ -167,7 +169,8 @@ def bench_parallel_env(repeats: int, min_time: float) -> list[float]:
     return _rate(step, 1.0, repeats, min_time)
 
 
-def bench_batched(B: int, repeats: int, min_time: float) -> list[float]:
+def _batched_step(B: int):
+    """(step(k), work per step) for the SB3 VecEnv with B envs (warmed up)."""
     import numpy as np
 
     from uuv_marl.rl.vec_env import UUVVecEnv
@@ -183,10 +186,12 @@ def bench_batched(B: int, repeats: int, min_time: float) -> list[float]:
 
     for k in range(3):
         step(k)
-    return _rate(step, float(venv.num_envs), repeats, min_time)
+    return step, float(venv.num_envs)
 
 
-def bench_rk4(B: int, repeats: int, min_time: float) -> list[float]:
+def _rk4_step(B: int):
+    """(step(k), work per step) for the bare RK4 of the same model, same sizes and the
+    same parameter layout as the environment's simulator (warmed up)."""
     import numpy as np
 
     from uuv_marl.dynamics import rk4_batch
@@ -203,7 +208,33 @@ def bench_rk4(B: int, repeats: int, min_time: float) -> list[float]:
 
     for k in range(3):
         step(k)
-    return _rate(step, float(B * sim.N), repeats, min_time)
+    return step, float(B * sim.N)
+
+
+def bench_batched(B: int, repeats: int, min_time: float) -> list[float]:
+    step, work = _batched_step(B)
+    return _rate(step, work, repeats, min_time)
+
+
+def bench_rk4(B: int, repeats: int, min_time: float) -> list[float]:
+    step, work = _rk4_step(B)
+    return _rate(step, work, repeats, min_time)
+
+
+def bench_batched_vs_rk4(B: int, repeats: int, min_time: float):
+    """Batched VecEnv and bare RK4 at B envs, measured in alternating repeats so both see
+    the same machine state (this 2-core VM's speed drifts by ±30 % over seconds).
+    Returns (batched rates, RK4 rates, per-pair ratios)."""
+    vb, wb = _batched_step(B)
+    vr, wr = _rk4_step(B)
+    rb, rr, ratio = [], [], []
+    for _ in range(repeats):
+        b = _rate(vb, wb, 1, min_time)[0]
+        r = _rate(vr, wr, 1, min_time)[0]
+        rb.append(b)
+        rr.append(r)
+        ratio.append(b / r)
+    return rb, rr, ratio
 
 
 def bench_ppo_share(quick: bool) -> dict[str, Any]:
@@ -391,18 +422,22 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
     rep["ratio_vs_rk4_ceiling"] = {}
     spread["batched_agent_steps_per_s"] = {}
     spread["rk4_ceiling_vehicle_steps_per_s"] = {}
+    spread["ratio_vs_rk4_ceiling"] = {}
     for B in sizes:
-        _log(f"SB3 VecEnv, {B} envs x {N_AGENTS} vehicles ...")
-        sb = _stats(bench_batched(B, R, t_rep))
-        _log(f"  {sb['median']:.3g} agent-steps/s; bare RK4 ceiling ...")
-        sr = _stats(bench_rk4(B, R, t_rep))
+        _log(f"SB3 VecEnv vs bare RK4 (alternating repeats), {B} envs x {N_AGENTS} vehicles ...")
+        rb, rr, ratio = bench_batched_vs_rk4(B, R, t_rep)
+        sb, sr, sq = _stats(rb), _stats(rr), _stats(ratio)
         key = str(B)
         rep["batched_agent_steps_per_s"][key] = sb["median"]
         rep["rk4_ceiling_vehicle_steps_per_s"][key] = sr["median"]
-        rep["ratio_vs_rk4_ceiling"][key] = sb["median"] / sr["median"]
+        rep["ratio_vs_rk4_ceiling"][key] = sq["median"]
         spread["batched_agent_steps_per_s"][key] = sb
         spread["rk4_ceiling_vehicle_steps_per_s"][key] = sr
-        _log(f"  {sr['median']:.3g} vehicle-steps/s (ratio {sb['median'] / sr['median']:.2f})")
+        spread["ratio_vs_rk4_ceiling"][key] = sq
+        _log(
+            f"  {sb['median']:.3g} agent-steps/s vs {sr['median']:.3g} vehicle-steps/s "
+            f"(ratio {sq['median']:.2f}, pairs {sq['min']:.2f}-{sq['max']:.2f})"
+        )
 
     _log("SB3 PPO on paper_disturbed_v0 (env share of learn() wall time) ...")
     ppo = bench_ppo_share(quick)

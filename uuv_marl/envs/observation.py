@@ -51,9 +51,16 @@ assert len(OBS_NAMES) == OBS_DIM
 
 @njit(cache=True, inline="always")
 def _put(o, k, x):
-    if not math.isfinite(x):
-        x = 0.0
-    o[k] = min(max(x, -OBS_CLIP), OBS_CLIP)
+    """o[k] = x clipped to ±OBS_CLIP, non-finite → 0 (one well-predicted test per entry;
+    min/max plus isfinite cost ~20 ns per vehicle-step)."""
+    if not (-OBS_CLIP <= x <= OBS_CLIP):  # also catches NaN
+        if not math.isfinite(x):
+            x = 0.0
+        elif x > 0.0:
+            x = OBS_CLIP
+        else:
+            x = -OBS_CLIP
+    o[k] = x
 
 
 @njit(cache=True, inline="always")
