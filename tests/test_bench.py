@@ -36,6 +36,11 @@ def test_bench_quick_json(tmp_path, capsys):
         assert list(rep[k]) == sizes
         assert all(v > 0 for v in rep[k].values())
     assert list(rep["ratio_vs_rk4_ceiling"]) == sizes
+    # the ratio is the median of per-pair ratios of alternating VecEnv / RK4 repeats
+    for b in sizes:
+        q = rep["spread"]["ratio_vs_rk4_ceiling"][b]
+        assert q["min"] <= rep["ratio_vs_rk4_ceiling"][b] == q["median"] <= q["max"]
+        assert q["n"] == rep["config"]["repeats"]
     assert rep["parallel_env_steps_per_s"] > 0
     assert 0.0 < rep["ppo_env_share"] < 1.0
     assert rep["first_reset_s"] > 0

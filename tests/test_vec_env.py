@@ -154,3 +154,53 @@ def test_action_penalty_shapes_reward_only():
     _, r1, _, _ = v1.step(a)
     np.testing.assert_allclose(r0 - r1, 2.0 * 0.75, rtol=1e-5)
     np.testing.assert_array_equal(v0.env.terms, v1.env.terms)
+
+
+def test_unfinished_infos_are_one_shared_read_only_dict():
+    from uuv_marl.rl.vec_env import EMPTY_INFO, EmptyInfo
+
+    v = UUVVecEnv("paper_v0", n_envs=2, seed=0, overrides=SHORT)
+    v.reset()
+    _, _, dones, infos = v.step(_zeros(v))
+    assert not dones.any()
+    assert all(i is EMPTY_INFO for i in infos)
+    info = infos[0]
+    assert isinstance(info, dict) and info == {} and info.get("episode") is None
+    for mutate in (
+        lambda d: d.__setitem__("x", 1),
+        lambda d: d.update(x=1),
+        lambda d: d.setdefault("x", 1),
+        lambda d: d.pop("x", None),
+        lambda d: d.clear(),
+    ):
+        with pytest.raises(TypeError, match="copy it first"):
+            mutate(info)
+    assert EMPTY_INFO == {}  # nothing leaked in
+    mine = dict(info)
+    mine["x"] = 1  # a copy is an ordinary dict
+    assert type(info.copy()) is dict
+    import pickle
+
+    assert isinstance(pickle.loads(pickle.dumps(info)), EmptyInfo)
+
+
+def test_episode_sums_accumulated_in_the_kernel_match_the_steps():
+    v = UUVVecEnv("paper_disturbed_v0", n_envs=2, seed=3, overrides=SHORT)
+    v.reset()
+    rng = np.random.default_rng(0)
+    cost = np.zeros((v.num_envs, 7))
+    energy = np.zeros(v.num_envs)
+    for _ in range(v.env.n_steps):
+        a = rng.uniform(-2, 2, (v.num_envs, 3)).astype(np.float32)
+        obs, _, dones, infos = v.step(a)
+        cost -= v.env.terms.reshape(v.num_envs, -1)
+        energy += v.env.extra[:, :, 0].reshape(-1)
+        if not dones.any():  # the previous action is observed, clipped to [-1, 1]
+            np.testing.assert_array_equal(obs[:, 25:28], np.clip(a, -1, 1))
+    assert dones.all()
+    for k, info in enumerate(infos):
+        got = np.array(list(info["episode_cost_terms"].values()))
+        np.testing.assert_allclose(got, cost[k], rtol=1e-12, atol=1e-9)
+        assert info["energy_J"] == pytest.approx(energy[k], rel=1e-12)
+    assert np.array_equal(v.env.ep_cost, np.zeros_like(v.env.ep_cost))  # reset with the env
+    np.testing.assert_array_equal(obs[:, 25:28], 0.0)  # fresh episodes: no previous action
