@@ -81,9 +81,9 @@ def vehicle_observation(
         mr = n[4] + sigma[9] * noise[b, i, 9]
     else:
         mu, mv, mw, mq, mr = n[0], n[1], n[2], n[3], n[4]
-    _put(o, 0, d[L.D_X1] / 10.0)
-    _put(o, 1, d[L.D_Y1] / 10.0)
-    _put(o, 2, d[L.D_Z1] / 10.0)
+    _put(o, 0, d[L.D_X1] * 0.1)
+    _put(o, 1, d[L.D_Y1] * 0.1)
+    _put(o, 2, d[L.D_Z1] * 0.1)
     _put(o, 3, d[L.D_SPSIE])
     _put(o, 4, d[L.D_CPSIE])
     _put(o, 5, d[L.D_STHE])
@@ -91,8 +91,8 @@ def vehicle_observation(
     _put(o, 7, mu - G[i, L.V_D])
     _put(o, 8, mv / 0.5)
     _put(o, 9, mw / 0.5)
-    _put(o, 10, mq / 0.2)
-    _put(o, 11, mr / 0.2)
+    _put(o, 10, mq * 5.0)
+    _put(o, 11, mr * 5.0)
     _put(o, 12, math.sqrt(mu * mu + mv * mv + mw * mw) - d[L.D_VBARD])
     tau0 = d[L.D_TAU]
     sp = max(d[L.D_SP], 1e-9)
@@ -106,7 +106,7 @@ def vehicle_observation(
             c1, c2 = ga[0], ga[1]
         _put(o, 13 + 2 * m, 20.0 * c1)
         _put(o, 14 + 2 * m, 20.0 * c2)
-    _put(o, 19, ce[b, i] / 10.0)
+    _put(o, 19, ce[b, i] * 0.1)
     gi = C[b, i, L.C_S] / G[i, L.ELL]
     lo = math.inf
     hi = -math.inf
@@ -119,8 +119,8 @@ def vehicle_observation(
     if lo > hi:
         lo = 0.0
         hi = 0.0
-    _put(o, 20, lo / 10.0)
-    _put(o, 21, hi / 10.0)
+    _put(o, 20, lo * 0.1)
+    _put(o, 21, hi * 0.1)
     for j in range(3):
         _put(o, 22 + j, tau_ref[b, i, j] / tau_max[j])
         _put(o, 25 + j, prev_act[b, i, j])
