@@ -204,3 +204,17 @@ def test_episode_sums_accumulated_in_the_kernel_match_the_steps():
         assert info["energy_J"] == pytest.approx(energy[k], rel=1e-12)
     assert np.array_equal(v.env.ep_cost, np.zeros_like(v.env.ep_cost))  # reset with the env
     np.testing.assert_array_equal(obs[:, 25:28], 0.0)  # fresh episodes: no previous action
+
+
+def test_returned_observations_are_never_overwritten():
+    v = UUVVecEnv("paper_v0", n_envs=2, seed=0, overrides=SHORT)
+    o0 = v.reset()
+    keep0 = o0.copy()
+    o1, *_ = v.step(_zeros(v))
+    keep1 = o1.copy()
+    for _ in range(v.env.n_steps):  # includes the auto-reset at the end of the episode
+        v.step(_zeros(v))
+    v.reset()
+    np.testing.assert_array_equal(o0, keep0)
+    np.testing.assert_array_equal(o1, keep1)
+    assert not np.shares_memory(o0, o1)

@@ -134,7 +134,7 @@ class BatchEnv:
         self.w = weight_vector(sc.reward)
         self.failure_penalty = float(sc.episode.failure_penalty)
         B, N = self.B, self.N
-        # float32, like every observation space: the kernel rounds once, adapters copy
+        # float32, like every observation space: the kernel rounds once (see _new_obs)
         self.obs = np.zeros((B, N, OBS_DIM), dtype=np.float32)
         self.action = np.zeros((B, N, 3))  # the last clipped action (also observed)
         self.reward = np.zeros((B, N))
@@ -148,15 +148,20 @@ class BatchEnv:
         self._all = np.ones(B, dtype=np.bool_)
         # one fused compiled call per step / reset fills all of the above
         s = self.sim
-        s._attach_env(
-            pick(_ENV_STEP, B),
-            (
-                np.ascontiguousarray(self.w, dtype=np.float64), s.bank.tau_max, s.max_dist,
-                s._max_pitch, int(self.n_steps), self.failure_penalty, self.reward, self.terms,
-                self.extra, self.ep_cost, self.ep_energy, self.failure, self.terminated,
-                self.truncated, self.obs,
-            ),
+        self._kern = pick(_ENV_STEP, B)
+        self._envargs = (
+            np.ascontiguousarray(self.w, dtype=np.float64), s.bank.tau_max, s.max_dist,
+            s._max_pitch, int(self.n_steps), self.failure_penalty, self.reward, self.terms,
+            self.extra, self.ep_cost, self.ep_energy, self.failure, self.terminated,
+            self.truncated,
         )  # fmt: skip
+        self._new_obs()
+
+    def _new_obs(self) -> None:
+        """A fresh observation buffer for the next full step / reset (the kernel writes every
+        row), so arrays handed out earlier are never overwritten and adapters need not copy."""
+        self.obs = np.empty((self.B, self.N, OBS_DIM), dtype=np.float32)
+        self.sim._attach_env(self._kern, self._envargs + (self.obs,))
 
     # ------------------------------------------------------------------
     def _observe(self, active) -> None:
@@ -169,8 +174,11 @@ class BatchEnv:
 
     def reset(self, rng: np.random.Generator, envs=None) -> np.ndarray:
         """Reset all environments (or the mask/index ``envs``); returns ``obs`` (B, N, D)."""
-        active = self._all if envs is None else np.zeros(self.B, dtype=np.bool_)
-        if envs is not None:
+        if envs is None:
+            active = self._all
+            self._new_obs()
+        else:  # partial reset: rows of the current buffer (the VecEnv's auto-reset)
+            active = np.zeros(self.B, dtype=np.bool_)
             active[envs] = True
         self.action[active] = 0.0
         self.ep_cost[active] = 0.0
@@ -185,9 +193,12 @@ class BatchEnv:
         """Advance all environments; ``action`` (B, N, 3) or None (zero residual).
 
         Returns ``(obs, reward, terminated, truncated, failure)`` with shapes (B, N, D),
-        (B, N), (B,), (B,), (B, N).  The arrays are reused between calls; copy them if you
-        keep them.  Reset finished environments yourself (the VecEnv does it for you).
+        (B, N), (B,), (B,), (B, N).  ``obs`` is a new array every step (and every full
+        reset); the other arrays are reused between calls, copy them if you keep them.
+        Reset finished environments yourself (the VecEnv does it for you: partial resets
+        rewrite those environments' rows of the current ``obs``).
         """
+        self._new_obs()
         mode = self.mode
         if action is None or mode == "reference":
             self.sim._advance(rng, self.action, False, MODES[mode], True)

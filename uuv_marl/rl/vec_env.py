@@ -164,7 +164,7 @@ class UUVVecEnv(VecEnv):
         self.env.reset(self._rng)
         self._ep_apen[...] = 0.0
         self.reset_infos = [{} for _ in range(self.num_envs)]
-        return self._flat_obs().copy()
+        return self._flat_obs()  # a fresh buffer (BatchEnv._new_obs)
 
     def seed(self, seed: int | None = None) -> Sequence[None | int]:
         """Seed the generator used from the next ``reset()`` on (``default_rng(seed)``)."""
@@ -225,7 +225,8 @@ class UUVVecEnv(VecEnv):
             obs = self._flat_obs()
         else:
             self._dones[...] = False
-        return obs.copy(), self._rew.copy(), self._dones.copy(), infos
+        # obs: the batch writes each step into a fresh buffer (BatchEnv._new_obs): no copy
+        return obs, self._rew.copy(), self._dones.copy(), infos
 
     def close(self) -> None:
         if self._viewer is not None:
