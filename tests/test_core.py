@@ -263,3 +263,16 @@ def test_printed_pitch_inertia_makes_heave_pitch_mode_explode():
     assert _heave_pitch_max_eig(munk_only) < 1.0
     # the completed set is only mildly open-loop unstable (Munk moment, normal for a torpedo)
     assert 0.0 < _heave_pitch_max_eig(COMPLETED) < 0.5
+
+
+def test_unit_angle_matches_atan2_everywhere():
+    import math
+
+    from uuv_marl.frame import unit_angle
+
+    for a in np.linspace(-math.pi, math.pi, 20001):
+        for r in (1.0, 1.0 + 4e-16, 1.0 - 4e-16):  # unit vectors up to rounding
+            s, c = r * math.sin(a), r * math.cos(a)
+            assert abs(unit_angle(s, c) - math.atan2(s, c)) <= 2e-15, a
+    assert unit_angle(0.0, 1.0) == 0.0
+    assert unit_angle(0.0, -1.0) == math.pi

@@ -33,6 +33,16 @@ def wrap(a):
 
 
 @njit(cache=True, inline="always")
+def unit_angle(s, c):
+    """The angle of a unit vector (c, s), i.e. atan2(s, c), via asin(s) where that is
+    accurate (c > 0 and |s| ≤ 0.7: |angle| ≤ 44°, error ≤ 1.4 × that of s): asin costs a
+    third of glibc's atan2, and path-following errors are small almost always."""
+    if c > 0.0 and -0.7 <= s <= 0.7:
+        return math.asin(s)
+    return math.atan2(s, c)
+
+
+@njit(cache=True, inline="always")
 def path_axes(dx, dy, dz):
     """(cos ψ_F, sin ψ_F, cos θ_F, sin θ_F) of R_F = R_z(ψ_F) R_y(θ_F) straight from the
     tangent p′ = (dx, dy, dz): ψ_F = atan2(y′, x′), θ_F = −atan2(z′, h), h = √(x′² + y′²),
@@ -81,7 +91,7 @@ def orientation_errors(cps, sps, v, a, b, h, cpf, spf, ctf, stf):
     """Heading and flight-path errors from the velocity direction (module docstring):
     ψ_e = wrap(ψ + β_e − ψ_F) and θ_e = χ − θ_F, with their cosines and sines.
 
-    Each error is one atan2 of the rotated unit vectors (cos ψ = ``cps``, sin ψ = ``sps``,
+    Each error is one :func:`unit_angle` (atan2) of the rotated unit vectors (cos ψ = ``cps``, sin ψ = ``sps``,
     (a, b, h) from :func:`velocity_components`, R_F from :func:`path_axes`); at zero
     (horizontal) speed β_e = 0 (χ = 0), as atan2(0, 0).  Returns
     (ψ_e, θ_e, cos ψ_e, sin ψ_e, cos θ_e, sin θ_e)."""
@@ -104,7 +114,7 @@ def orientation_errors(cps, sps, v, a, b, h, cpf, spf, ctf, stf):
         sx = 0.0
     cte = cx * ctf + sx * stf
     ste = sx * ctf - cx * stf
-    return math.atan2(spe, cpe), math.atan2(ste, cte), cpe, spe, cte, ste
+    return unit_angle(spe, cpe), unit_angle(ste, cte), cpe, spe, cte, ste
 
 
 @njit(cache=True, inline="always")
