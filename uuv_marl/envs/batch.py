@@ -32,7 +32,7 @@ def _env_step_impl(
     eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, ell, recv, use_recv, ce, noise,
     use_noise, sigma, cur, cur_mean, gm, gm_z, gm_c1, gm_c2, use_gm, hist, drop, dropout, act,
     use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out, t, steps,
-    do_proc, do_apply, do_control, active, env_on, obs_on, w, path_tau_max, max_dist,
+    do_proc, do_apply, do_control, active, env_on, obs_on, w, inv_tau_max, path_tau_max, max_dist,
     max_pitch, n_steps, penalty, reward, terms, extra, ep_cost, ep_energy, failure,
     terminated, truncated, obs,
 ):  # fmt: skip
@@ -64,7 +64,7 @@ def _env_step_impl(
             term = False
             for i in range(N):
                 vehicle_reward(
-                    b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau_out, tau_max, tau_lim,
+                    b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau_out, inv_tau_max, tau_lim,
                     w, dt, reward, terms, extra, not use_noise,
                 )  # fmt: skip
                 for k in range(terms.shape[2]):
@@ -90,7 +90,7 @@ def _env_step_impl(
             for i in range(N):
                 vehicle_observation(
                     b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br,
-                    kd, cf, ns, tau_ref, tau_max, act, tfrac, obs,
+                    kd, cf, ns, tau_ref, inv_tau_max, act, tfrac, obs,
                 )  # fmt: skip
 
 
@@ -150,7 +150,8 @@ class BatchEnv:
         s = self.sim
         self._kern = pick(_ENV_STEP, B)
         self._envargs = (
-            np.ascontiguousarray(self.w, dtype=np.float64), s.bank.tau_max, s.max_dist,
+            np.ascontiguousarray(self.w, dtype=np.float64), 1.0 / s.tau_max, s.bank.tau_max,
+            s.max_dist,
             s._max_pitch, int(self.n_steps), self.failure_penalty, self.reward, self.terms,
             self.extra, self.ep_cost, self.ep_energy, self.failure, self.terminated,
             self.truncated,

@@ -66,7 +66,7 @@ def _put(o, k, x):
 @njit(cache=True, inline="always")
 def vehicle_observation(
     b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br, kd, cf, ns,
-    tau_ref, tau_max, prev_act, tfrac_b, out,
+    tau_ref, inv_tau_max, prev_act, tfrac_b, out,
 ):  # fmt: skip
     """Fill ``out[b, i]`` (OBS_DIM,) for vehicle ``i`` of environment ``b``; see module table."""
     N = eta.shape[1]
@@ -122,7 +122,7 @@ def vehicle_observation(
     _put(o, 20, lo * 0.1)
     _put(o, 21, hi * 0.1)
     for j in range(3):
-        _put(o, 22 + j, tau_ref[b, i, j] / tau_max[j])
+        _put(o, 22 + j, tau_ref[b, i, j] * inv_tau_max[j])
         _put(o, 25 + j, prev_act[b, i, j])
     _put(o, 28, tfrac_b)
 
@@ -135,11 +135,12 @@ def build_observations(
     """Fill ``out`` (B, N, OBS_DIM) for environments where ``active``; see module table."""
     B = eta.shape[0]
     N = eta.shape[1]
+    inv_tau_max = 1.0 / tau_max
     for b in prange(B):
         if not active[b]:
             continue
         for i in range(N):
             vehicle_observation(
                 b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br, kd,
-                cf, ns, tau_ref, tau_max, prev_act, tfrac[b], out,
+                cf, ns, tau_ref, inv_tau_max, prev_act, tfrac[b], out,
             )  # fmt: skip

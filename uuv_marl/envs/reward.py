@@ -42,8 +42,8 @@ def weight_vector(weights) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def vehicle_reward(
-    b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, tau_max, tau_lim, w, dt, reward, terms,
-    extra, exact_diag,
+    b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, inv_tau_max, tau_lim, w, dt, reward,
+    terms, extra, exact_diag,
 ):  # fmt: skip
     """Reward, weighted terms and extras of vehicle ``i`` of environment ``b`` (see module).
 
@@ -72,7 +72,7 @@ def vehicle_reward(
     eff = 0.0
     sat = 0.0
     for j in range(3):
-        r = tau[b, i, j] / tau_max[j]
+        r = tau[b, i, j] * inv_tau_max[j]
         eff += r * r
         if abs(tau[b, i, j]) >= tau_lim[j] * (1.0 - 1e-9):
             sat = 1.0
@@ -102,11 +102,12 @@ def compute_rewards(
     """Fill ``reward`` (B, N), weighted ``terms`` (B, N, N_TERMS), ``extra`` (B, N, 5)."""
     B = eta.shape[0]
     N = eta.shape[1]
+    inv_tau_max = 1.0 / tau_max
     for b in prange(B):
         if not active[b]:
             continue
         for i in range(N):
             vehicle_reward(
-                b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, tau_max, tau_lim, w, dt,
+                b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, inv_tau_max, tau_lim, w, dt,
                 reward, terms, extra, False,
             )  # fmt: skip
