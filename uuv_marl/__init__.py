@@ -18,7 +18,10 @@ stays light (no numba, matplotlib or simulator until used).
 
 from __future__ import annotations
 
+from uuv_marl._cache import guard as _cache_guard
 from uuv_marl._lazy import lazy_exports
+
+_cache_guard()  # before any kernel module is imported (see uuv_marl._cache)
 
 __version__ = "0.1.0"
 
