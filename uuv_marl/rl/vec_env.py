@@ -14,6 +14,8 @@ Action Space
 
 Observation Space
     ``Box(-10, 10, (29,), float32)``: the table of :mod:`uuv_marl.envs.observation`.
+    ``reset``/``step_wait`` return a new (B·N, 29) array each call, written directly by
+    the simulator kernel and never overwritten afterwards (so no defensive copy is made).
 
 Rewards
     Per vehicle, the negative weighted cost of :mod:`uuv_marl.envs.reward`; a failure
