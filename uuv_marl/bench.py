@@ -211,16 +211,6 @@ def _rk4_step(B: int):
     return step, float(B * sim.N)
 
 
-def bench_batched(B: int, repeats: int, min_time: float) -> list[float]:
-    step, work = _batched_step(B)
-    return _rate(step, work, repeats, min_time)
-
-
-def bench_rk4(B: int, repeats: int, min_time: float) -> list[float]:
-    step, work = _rk4_step(B)
-    return _rate(step, work, repeats, min_time)
-
-
 def bench_batched_vs_rk4(B: int, repeats: int, min_time: float):
     """Batched VecEnv and bare RK4 at B envs, measured in alternating repeats so both see
     the same machine state (this 2-core VM's speed drifts by ±30 % over seconds).
@@ -452,26 +442,22 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
     _log(f"  {sf['median']:.2f} s")
 
     missing = []
-    _log("MPE2 simple_spread_v3 (N=5) ...")
-    m = bench_mpe2(R, t_rep)
-    if m is None:
-        missing.append("mpe2")
-        rep["mpe2_env_steps_per_s"] = None
-    else:
-        sm = _stats(m)
-        rep["mpe2_env_steps_per_s"] = sm["median"]
-        spread["mpe2_env_steps_per_s"] = sm
-        _log(f"  {sm['median']:.0f} env-steps/s")
-    _log(f"VMAS simple_spread (5 agents, {vmas_envs} envs, CPU) ...")
-    v = bench_vmas(vmas_envs, R, t_rep)
-    if v is None:
-        missing.append("vmas")
-        rep["vmas_agent_steps_per_s"] = None
-    else:
-        sv = _stats(v)
-        rep["vmas_agent_steps_per_s"] = sv["median"]
-        spread["vmas_agent_steps_per_s"] = sv
-        _log(f"  {sv['median']:.3g} agent-steps/s")
+    for pkg, key, what, run, fmt in (
+        ("mpe2", "mpe2_env_steps_per_s", "MPE2 simple_spread_v3 (N=5)",
+         lambda: bench_mpe2(R, t_rep), "{:.0f} env-steps/s"),
+        ("vmas", "vmas_agent_steps_per_s", f"VMAS simple_spread (5 agents, {vmas_envs} envs, CPU)",
+         lambda: bench_vmas(vmas_envs, R, t_rep), "{:.3g} agent-steps/s"),
+    ):  # fmt: skip
+        _log(f"{what} ...")
+        rates = run()
+        if rates is None:  # the bench extra is not installed
+            missing.append(pkg)
+            rep[key] = None
+            continue
+        st = _stats(rates)
+        rep[key] = st["median"]
+        spread[key] = st
+        _log("  " + fmt.format(st["median"]))
     if missing:
         msg = (
             f"{' and '.join(missing)} not installed (pip install 'uuv-marl[bench]'): "

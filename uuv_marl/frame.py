@@ -136,13 +136,6 @@ def target_errors(x, y, z, theta, psi, u, v, w, pe):
 
 
 @njit(cache=True, inline="always")
-def velocity_angles(theta, u, v, w):
-    """(β_e, χ, a, b, h): sideslip in the horizontal plane and flight-path angle."""
-    a, b, h = velocity_components(np.cos(theta), np.sin(theta), u, v, w)
-    return math.atan2(v, a), math.atan2(-b, h), a, b, h
-
-
-@njit(cache=True, inline="always")
 def frame_errors(x, y, z, theta, psi, u, v, w, pe):
     """Path-frame errors (x1, y1, z1, ψ_e, θ_e, β_e, χ) at one virtual-target point
     (``pe`` from :func:`uuv_marl.paths.path_eval`)."""

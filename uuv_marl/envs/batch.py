@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, build_observations, vehicle_observation
+from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, vehicle_observation
 from uuv_marl.envs.reward import EXTRA_NAMES, N_TERMS, TERM_NAMES, vehicle_reward, weight_vector
 from uuv_marl.kernel import (
     compile_twins,
@@ -134,8 +134,6 @@ class BatchEnv:
         self.w = weight_vector(sc.reward)
         self.failure_penalty = float(sc.episode.failure_penalty)
         B, N = self.B, self.N
-        # float32, like every observation space: the kernel rounds once (see _new_obs)
-        self.obs = np.zeros((B, N, OBS_DIM), dtype=np.float32)
         self.action = np.zeros((B, N, 3))  # the last clipped action (also observed)
         self.reward = np.zeros((B, N))
         self.terms = np.zeros((B, N, N_TERMS))
@@ -151,27 +149,18 @@ class BatchEnv:
         self._kern = pick(_ENV_STEP, B)
         self._envargs = (
             np.ascontiguousarray(self.w, dtype=np.float64), 1.0 / s.tau_max, s.bank.tau_max,
-            s.max_dist,
-            s._max_pitch, int(self.n_steps), self.failure_penalty, self.reward, self.terms,
-            self.extra, self.ep_cost, self.ep_energy, self.failure, self.terminated,
-            self.truncated,
+            s.max_dist, s._max_pitch, int(self.n_steps), self.failure_penalty, self.reward,
+            self.terms, self.extra, self.ep_cost, self.ep_energy, self.failure,
+            self.terminated, self.truncated,
         )  # fmt: skip
-        self._new_obs()
+        self._new_obs(np.zeros)  # zeros until the first reset
 
-    def _new_obs(self) -> None:
-        """A fresh observation buffer for the next full step / reset (the kernel writes every
-        row), so arrays handed out earlier are never overwritten and adapters need not copy."""
-        self.obs = np.empty((self.B, self.N, OBS_DIM), dtype=np.float32)
+    def _new_obs(self, alloc=np.empty) -> None:
+        """A fresh float32 observation buffer for the next full step / reset (the kernel
+        writes every row), so arrays handed out earlier are never overwritten and adapters
+        need not copy."""
+        self.obs = alloc((self.B, self.N, OBS_DIM), dtype=np.float32)
         self.sim._attach_env(self._kern, self._envargs + (self.obs,))
-
-    # ------------------------------------------------------------------
-    def _observe(self, active) -> None:
-        s = self.sim
-        build_observations(
-            s.eta, s.nu, s.noise, s.sigma, s.use_noise, s.diag, s.ctrl, s.G, s.ce, s.recv,
-            s.use_recv, s.A, s.bank.breaks, s.bank.kinds, s.bank.coef, s.bank.nseg, s.tau_ref,
-            s.tau_max, self.action, s.steps / self.n_steps, active, self.obs,
-        )  # fmt: skip
 
     def reset(self, rng: np.random.Generator, envs=None) -> np.ndarray:
         """Reset all environments (or the mask/index ``envs``); returns ``obs`` (B, N, D)."""

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import njit
 
 from uuv_marl.control import layout as L
 from uuv_marl.paths import path_curvature, path_eval
@@ -125,22 +125,3 @@ def vehicle_observation(
         _put(o, 22 + j, tau_ref[b, i, j] * inv_tau_max[j])
         _put(o, 25 + j, prev_act[b, i, j])
     _put(o, 28, tfrac_b)
-
-
-@njit(cache=True, parallel=True)
-def build_observations(
-    eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br, kd, cf, ns,
-    tau_ref, tau_max, prev_act, tfrac, active, out,
-):  # fmt: skip
-    """Fill ``out`` (B, N, OBS_DIM) for environments where ``active``; see module table."""
-    B = eta.shape[0]
-    N = eta.shape[1]
-    inv_tau_max = 1.0 / tau_max
-    for b in prange(B):
-        if not active[b]:
-            continue
-        for i in range(N):
-            vehicle_observation(
-                b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br, kd,
-                cf, ns, tau_ref, inv_tau_max, prev_act, tfrac[b], out,
-            )  # fmt: skip

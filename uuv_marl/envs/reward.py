@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from uuv_marl.control import layout as L
 from uuv_marl.frame import target_errors
@@ -92,22 +92,3 @@ def vehicle_reward(
     extra[b, i, 2] = x1
     extra[b, i, 3] = y1
     extra[b, i, 4] = z1
-
-
-@njit(cache=True, parallel=True)
-def compute_rewards(
-    eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, tau_max, tau_lim, w, dt, active,
-    reward, terms, extra,
-):  # fmt: skip
-    """Fill ``reward`` (B, N), weighted ``terms`` (B, N, N_TERMS), ``extra`` (B, N, 5)."""
-    B = eta.shape[0]
-    N = eta.shape[1]
-    inv_tau_max = 1.0 / tau_max
-    for b in prange(B):
-        if not active[b]:
-            continue
-        for i in range(N):
-            vehicle_reward(
-                b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, inv_tau_max, tau_lim, w, dt,
-                reward, terms, extra, False,
-            )  # fmt: skip
