@@ -1,7 +1,7 @@
-"""Acceptance tests of the reference controllers (DESIGN.md §4-5).
+"""Acceptance tests of the reference controllers (docs/controller.md and docs/reproduction.md).
 
 Every configuration is simulated once per module (module-scoped fixtures).  Thresholds are
-the targets of DESIGN.md §5; they are never loosened to make a test pass: a target that is
+the targets of docs/reproduction.md; they are never loosened to make a test pass: a target that is
 not met is marked ``xfail(strict=True)`` with the measured value in the reason.
 
 Measured on paper_v0 (clean) / paper_noise_v0 (seed 0) with the paper controller are quoted
@@ -134,7 +134,7 @@ def printed_sign() -> Run:
 
 def test_t7_printed_coordination_sign_diverges(printed_sign):
     # measured: no abort; spacing error 906 m at 300 s (> 100 m from 27.0 s on)
-    # (DESIGN.md §5: "the spacing error reaches 906 m in 300 s")
+    # (reproduction target: the spacing error reaches 906 m in 300 s)
     tr = printed_sign.traj
     sp = printed_sign.spacing
     assert np.all(np.isfinite(sp))
@@ -173,7 +173,7 @@ def test_t7_unlimited_printed_law_aborts_cleanly(params, coord_sign):
 
 
 def test_t7_no_rate_cap_reproduces_design_blowup():
-    """DESIGN.md §4: without the r1/q1 cap the law blows up within 0.7 s, u < 0, θ > 80°.
+    """docs/controller.md: without the r1/q1 cap the law blows up within 0.7 s, u < 0, θ > 80°.
 
     Measured: abort (pitch_limit, UUV 2) at 0.70 s; u of UUV 2 negative from 0.55 s on.
     """
@@ -202,7 +202,7 @@ def test_t8_nominal_run_is_well_behaved(either):
 def test_cross_terms_option_runs_finite():
     """``controller.cross_terms = True`` (backstepping cross terms) runs without NaN.
 
-    Measured on paper_v0 (DESIGN.md §4: "made one vehicle oscillate"): no abort, all
+    Measured on paper_v0 (the cross terms are known to make one vehicle oscillate): no abort, all
     finite, but UUV 3 never settles: a sustained vertical oscillation, true vertical error
     up to 1.74 m (rms 1.26 m) after 150 s, |q| up to 0.88 rad/s after 100 s, |M_y| up to
     15.4 kN·m after 50 s, min u 0.44 m/s, max |θ| 73.6°.  The other four converge

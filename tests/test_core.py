@@ -254,7 +254,7 @@ def _heave_pitch_max_eig(pars):
 
 
 def test_printed_pitch_inertia_makes_heave_pitch_mode_explode():
-    """Why DESIGN.md §2 replaced I_y and M_q̇: with the printed pitch inertia (13 kg m²) the
+    """Why the completed parameter set (docs/model.md, Parameters) replaces I_y and M_q̇: with the printed pitch inertia (13 kg m²) the
     Munk moment M_uw that any torpedo shape has drives a heave-pitch mode at about +19 /s."""
     assert PAPER_LITERAL.m_q == pytest.approx(13.0)
     munk_only = COMPLETED.replace(M_uq=0.0, M_qq=0.0)

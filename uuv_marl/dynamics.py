@@ -19,7 +19,7 @@ from uuv_marl import params as P_
 
 @njit(cache=True, inline="always")
 def kinematics(theta, psi, u, v, w, q, r):
-    """Exact φ = 0 kinematics, the corrected paper eq. (1) (DESIGN.md §2).
+    """Exact φ = 0 kinematics, the corrected paper eq. (1) (docs/model.md, Parameters).
 
     Returns (ẋ, ẏ, ż, θ̇, ψ̇) for body velocities relative to the water.  The paper's (1)
     has ṙ where r is meant and a sign error in ż.
@@ -36,7 +36,7 @@ def kinematics(theta, psi, u, v, w, q, r):
 
 @njit(cache=True, inline="always")
 def damping(P, u, v, w, q, r, theta):
-    """Damping and restoring terms d_u, d_v, d_w, d_q, d_r of eq. (2) (DESIGN.md §2)."""
+    """Damping and restoring terms d_u, d_v, d_w, d_q, d_r of eq. (2) (docs/model.md, Parameters)."""
     d_u = -P[P_.X_UU] * u * abs(u) - P[P_.X_VV] * v * v - P[P_.X_WW] * w * w - P[P_.X_QQ] * q * q
     d_v = -P[P_.Y_UV] * u * v - P[P_.Y_VV] * abs(v) * v
     d_w = -P[P_.Z_UW] * u * w - P[P_.Z_WW] * abs(w) * w - P[P_.M] * P[P_.Z_G] * q * q

@@ -1,4 +1,4 @@
-"""Path-frame (Serret-Frenet) errors, computed geometrically (DESIGN.md §3).
+"""Path-frame (Serret-Frenet) errors, computed geometrically (docs/model.md, Path frame).
 
 The position error is [x1, y1, z1] = R_Fᵀ (p − p_d(τ)) with R_F = R_z(ψ_F) R_y(θ_F).
 Orientation errors use the velocity direction:

@@ -1,4 +1,4 @@
-"""Communication graph for coordination (paper §4.1, DESIGN.md §4).
+"""Communication graph for coordination (paper §4.1, docs/controller.md).
 
 ``A[i, j] = 1`` means vehicle *i* receives γ_j from vehicle *j* (j ∈ N_i).  Directed graphs
 are allowed; the paper's own A is not symmetric but balanced and strongly connected, so

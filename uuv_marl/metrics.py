@@ -1,8 +1,8 @@
-"""Performance metrics of closed-loop runs (paper Section 5, DESIGN.md §4-§5).
+"""Performance metrics of closed-loop runs (paper Section 5, docs/controller.md and docs/reproduction.md).
 
 All path-following metrics here use the **true** errors: the offset of the vehicle from the
 closest point on its own path, found by a local search seeded with the virtual target's
-parameter τ_i (DESIGN.md §4, "True errors for metrics"). They are *not* the errors w.r.t. the
+parameter τ_i (docs/controller.md, "True errors for metrics"). They are *not* the errors w.r.t. the
 virtual target (``Trajectory.errors``), which can lag or lead the vehicle.
 
 Public API
@@ -41,9 +41,9 @@ __all__ = [
     "round_floats",
 ]
 
-#: Distance to the path below which a vehicle counts as converged (DESIGN.md §5).
+#: Distance to the path below which a vehicle counts as converged (docs/reproduction.md).
 CONVERGENCE_THRESHOLD_M = 0.5
-#: Spacing error below which the formation counts as converged (DESIGN.md §5).
+#: Spacing error below which the formation counts as converged (docs/reproduction.md).
 SPACING_THRESHOLD = 0.5
 
 
@@ -138,7 +138,7 @@ def true_errors(traj: Any) -> dict[str, np.ndarray]:
     """True path-following errors w.r.t. the closest point on each vehicle's own path.
 
     For vehicle i at sample k, τ* = ``paths[i].closest_point(p, tau_guess=path_tau[k, i])``
-    (local search around the virtual target, DESIGN.md §4) and
+    (local search around the virtual target, docs/controller.md) and
 
         [e_x, e_y, e_z] = R_F(τ*)ᵀ (p − p_path(τ*)),
 
@@ -177,7 +177,7 @@ def true_errors(traj: Any) -> dict[str, np.ndarray]:
 def spacing_error(traj: Any) -> np.ndarray:
     """Coordination (spacing) error max_ij |γ_i − γ_j| per sample, shape (T,).
 
-    γ_i = s_i / ℓ_i is the scaled arc length of virtual target i (DESIGN.md §4, eq. (40)); for
+    γ_i = s_i / ℓ_i is the scaled arc length of virtual target i (docs/controller.md, eq. (40)); for
     the paper's translated copies ℓ_i = 1 so this is in metres.
     """
     gamma = np.asarray(traj.gamma, dtype=float)
@@ -196,7 +196,7 @@ def _v_D(traj: Any) -> float:
 
 
 def compute_metrics(traj: Any, t_ss: float = 150.0) -> dict[str, Any]:
-    """Headline numbers of one closed-loop run (DESIGN.md §5), JSON-serialisable.
+    """Headline numbers of one closed-loop run (docs/reproduction.md), JSON-serialisable.
 
     Keys: ``scenario``, ``controller``, ``aborted``, ``abort_reason``, ``abort_time_s``,
     ``t_end_s``, ``t_ss_s``, ``n_vehicles``, ``vehicles`` (list, one dict per vehicle, 0-based

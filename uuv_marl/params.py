@@ -1,10 +1,10 @@
-"""Hydrodynamic parameter sets of the 5-DOF UUV model (paper eq. (2), DESIGN.md §2).
+"""Hydrodynamic parameter sets of the 5-DOF UUV model (paper eq. (2), docs/model.md, Parameters).
 
 Two named sets are provided:
 
 ``"completed"`` (default)
     The paper's values, with the missing and unphysical coefficients completed as
-    documented in DESIGN.md §2 (Z_ẇ = Y_v̇, a torpedo-sized pitch inertia, symmetric
+    documented in docs/model.md, Parameters (Z_ẇ = Y_v̇, a torpedo-sized pitch inertia, symmetric
     heave/pitch damping, the Munk moment, neutral buoyancy with z_b = -0.05 m).
 ``"paper-literal"``
     The values exactly as printed in Section 5 of the paper.  With I_y = 20 and

@@ -1,4 +1,4 @@
-"""Parametric 3D paths p(τ) and their Serret-Frenet-like path frame (DESIGN.md §3).
+"""Parametric 3D paths p(τ) and their Serret-Frenet-like path frame (docs/model.md, Path frame).
 
 Every path is stored as piecewise segments so that one numba kernel evaluates all kinds:
 
@@ -92,7 +92,7 @@ def path_eval(breaks, kinds, coef, nseg, tau):
 
 @njit(cache=True, inline="always")
 def path_geometry(dx, dy, dz, ddx, ddy, ddz):
-    """Path angles and curvatures w.r.t. arc length (DESIGN.md §3).
+    """Path angles and curvatures w.r.t. arc length (docs/model.md, Path frame).
 
     Returns (ψ_F, θ_F, c1, c2, |p′|) with
     c1 = dψ_F/ds = (x′y″ − y′x″)/(h²|p′|) and
@@ -119,7 +119,7 @@ def path_curvature(dx, dy, dz, ddx, ddy, ddz):
 
 @njit(cache=True)
 def closest_tau(breaks, kinds, coef, nseg, tau_lo, tau_hi, qx, qy, qz, tau0, window, nsamp):
-    """Local closest-point search on one path around τ0 (DESIGN.md §4 "true errors").
+    """Local closest-point search on one path around τ0 (docs/controller.md "true errors").
 
     Coarse sampling of [τ0 − window, τ0 + window] ∩ [τ_lo, τ_hi] followed by a few
     safeguarded Newton steps on f(τ) = (p(τ) − q)·p′(τ).

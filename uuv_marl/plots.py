@@ -148,7 +148,7 @@ def fig3_trajectories(traj: Any, out: str | os.PathLike) -> str:
 
 def fig4_path_errors(traj: Any, out: str | os.PathLike) -> str:
     """Paper Fig. 4: path-following errors. True cross-track and vertical errors w.r.t. the
-    closest point on the path (DESIGN.md §4), along-track error x1 w.r.t. the virtual target,
+    closest point on the path (docs/controller.md), along-track error x1 w.r.t. the virtual target,
     and the true distance |p − p_path(τ*)| on a log scale."""
     te = true_errors(traj)
     x1 = np.asarray(traj.errors, float)[..., 0]

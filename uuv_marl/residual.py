@@ -1,4 +1,4 @@
-"""The single composition function for applied controls (DESIGN.md §6).
+"""The single composition function for applied controls (docs/residual.md).
 
 ``τ = clip(τ_ref + α · a ⊙ τ_max, −τ_lim, τ_lim)`` in residual mode,
 ``τ = clip(a ⊙ τ_max, −τ_lim, τ_lim)`` in direct mode, and ``τ = clip(τ_ref)`` in
@@ -18,7 +18,7 @@ MODE_RESIDUAL = 1
 MODE_DIRECT = 2
 MODES = {"reference": MODE_REFERENCE, "residual": MODE_RESIDUAL, "direct": MODE_DIRECT}
 
-#: Default action scale τ_max = [T_x, M_y, M_z]: the realistic actuator limits of DESIGN.md §2.
+#: Default action scale τ_max = [T_x, M_y, M_z]: the realistic actuator limits of docs/model.md, Parameters.
 TAU_MAX = np.array([2000.0, 5000.0, 5000.0])
 
 

@@ -26,7 +26,7 @@ may be ``None`` (``controller.rate_cap``, ``controller.v_min``, ``controller.v_m
 ``disturbances.current.direction``) the value ``false`` stands for ``None`` (off / drawn per
 episode).
 
-Conventions (DESIGN.md §1): NED, z down; angles in radians unless the key says ``_deg``.
+Conventions (docs/model.md, Conventions): NED, z down; angles in radians unless the key says ``_deg``.
 Graph connectivity is checked in :mod:`uuv_marl.graph`, not here.
 """
 
@@ -121,7 +121,7 @@ class VehicleSpec:
 
 @dataclass(frozen=True)
 class ControllerGains:
-    """Gains of the corrected controller (paper §3-4, DESIGN.md §4). Defaults: paper §5."""
+    """Gains of the corrected controller (paper §3-4, docs/controller.md). Defaults: paper §5."""
 
     k1: float = 1.0
     k2: float = 1.0
@@ -574,7 +574,7 @@ def _parse_controller(raw: Any) -> ControllerGains:
             raise ScenarioError(
                 f"controller.{k}",
                 f"{k}²={_fmt(kv * kv)} must be <= 4*{e}={_fmt(4.0 * ev)} "
-                "(LOS angle condition, DESIGN.md §4)",
+                "(LOS angle condition, docs/controller.md)",
             )
     if c.v_min is not None and c.v_max is not None and not c.v_min < c.v_max:
         raise ScenarioError(

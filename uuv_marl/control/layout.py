@@ -60,7 +60,7 @@ def check_los_gains(G: np.ndarray) -> None:
     """Raise ValueError unless every row of the packed gains satisfies the LOS condition.
 
     The LOS angles (4)-(5) are δ = arcsin(∓k y/(y² + ε)); the argument's largest magnitude
-    is k/(2√ε), so the arcsin is defined for every error only if k² ≤ 4ε (DESIGN.md §4).
+    is k/(2√ε), so the arcsin is defined for every error only if k² ≤ 4ε (docs/controller.md).
     """
     G = np.asarray(G, dtype=np.float64)
     if G.ndim != 2 or G.shape[1] != NG:
@@ -73,7 +73,7 @@ def check_los_gains(G: np.ndarray) -> None:
             i = int(np.nonzero(bad)[0][0])
             raise ValueError(
                 f"controller.{name}: {name}²={k[i] * k[i]:g} must be <= 4*{ename}="
-                f"{4.0 * e[i]:g} (LOS angle condition k² ≤ 4ε of eqs. (4)-(5), DESIGN.md §4; "
+                f"{4.0 * e[i]:g} (LOS angle condition k² ≤ 4ε of eqs. (4)-(5), docs/controller.md; "
                 f"vehicle {i})"
             )
 

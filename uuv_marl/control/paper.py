@@ -1,4 +1,4 @@
-"""The paper's controller, corrected (DESIGN.md §4): LOS guidance (4)-(5), virtual target
+"""The paper's controller, corrected (docs/controller.md): LOS guidance (4)-(5), virtual target
 (8), kinematic laws (6)-(7), dynamic-surface version of (24)-(25), speed law (26) and the
 coordination law (40).
 
@@ -71,7 +71,7 @@ def coordination_speed(v_D, sign, K, coord_err, v_min, v_max):
 
 @njit(cache=True, inline="always")
 def speed_law(m_u, d_u, u, v, w, vbar, vbar_dot_des, vdot, wdot, u_guard):
-    """Speed law (26), corrected coefficients (DESIGN.md §4):
+    """Speed law (26), corrected coefficients (docs/controller.md):
     T_x = (m_u/u)[v̄ v̄̇_des − v v̇_model − w ẇ_model] + d_u, with |u| guarded ≥ u_guard."""
     ug = u
     if abs(u) < u_guard:
@@ -150,7 +150,7 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     Tx = saturate(Tx, g[L.LIM_TX])
     udot = (Tx - d_u) / m_u  # from the thrust actually commanded
 
-    # analytic sideslip and flight-path-angle rates (DESIGN.md §4)
+    # analytic sideslip and flight-path-angle rates (docs/controller.md)
     adot = udot * ct + wdm * st + b * q
     av2 = max(a * a + v * v, 1e-12)
     beta_dot = (a * vdm - v * adot) / av2

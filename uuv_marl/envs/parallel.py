@@ -98,7 +98,7 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         N five-DOF underactuated vehicles (surge thrust, pitch and yaw moments; no sway or heave
         actuation) must each follow their own 3D path while keeping their path parameters
         coordinated over a directed communication graph — the setting of the paper, with the
-        corrections of DESIGN.md.  Every vehicle runs the corrected analytic controller, which
+        corrections listed in docs/model.md.  Every vehicle runs the corrected analytic controller, which
         produces a reference control τ_ref at each step; in the default ``"residual"`` mode an
         agent adds a learned correction to it (residual RL), in ``"direct"`` mode it commands
         the actuators itself.  The plant is integrated with RK4 at ``dt`` (0.05 s = 20 Hz for

@@ -2,7 +2,7 @@
 
 :class:`FormationViewer` draws the desired paths (dashed), the vehicles (dots with a short
 heading stick) and their trails in an x (north) – y (east) – z (down) frame, with the z
-axis inverted so that down is down (NED, DESIGN.md §1).
+axis inverted so that down is down (NED, docs/model.md, Conventions).
 
 - ``mode="rgb_array"`` renders off-screen on an Agg canvas (no pyplot, no display needed)
   and returns an (H, W, 3) ``uint8`` array;

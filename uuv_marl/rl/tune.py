@@ -2,7 +2,7 @@
 
 Searched: ``k1, k2, eps1, eps2`` (LOS guidance, eqs. (4)-(5)), ``k3, k4`` (heading / pitch
 kinematic gains) and a common scale of the coordination gains ``K`` (eq. (40)).  The LOS
-condition k² ≤ 4ε (DESIGN.md §4) holds by construction: ε is drawn log-uniformly, then
+condition k² ≤ 4ε (docs/controller.md) holds by construction: ε is drawn log-uniformly, then
 k = u·2√ε with u ∈ [0.15, 1].
 
 Search: random search with one halving round.  Every candidate (the paper gains are
