@@ -80,6 +80,11 @@ COMMANDS: list[Command] = [
     Command(
         "bench", "measure env throughput vs MPE2/VMAS; JSON report", "uuv_marl.bench:add_parser"
     ),
+    Command(
+        "render",
+        "write a video (MP4/GIF) or a frame (PNG) of an episode",
+        "uuv_marl.video:add_parser",
+    ),
 ]
 
 

@@ -85,7 +85,7 @@ def make_viewer(batch: BatchEnv, render_mode: str, names):
 
     viewer = FormationViewer(
         batch.sim.paths, mode=render_mode, title=batch.scenario.name, names=names
-    )
+    ).attach(batch)  # the info strips read errors, γ and failures of environment 0
     viewer.reset(batch.sim.eta[0], float(batch.sim.t[0]))
     return viewer
 
