@@ -394,11 +394,12 @@ def _run(args: argparse.Namespace) -> int:
     if rep["ended"] and rep["frames"] < rep["requested_frames"]:
         print(f"episode ended at t = {rep['sim_seconds']:.2f} s: {rep['ended']}", file=sys.stderr)
     n = max(rep["frames"], 1)
+    frames = f"{rep['frames']} frame" + ("" if rep["frames"] == 1 else "s")
     print(
         f"simulated {rep['sim_seconds']:.2f} s ({rep['steps']} steps) in {rep['wall_sim_s']:.2f} s;"
-        f" drew {rep['frames']} frames in {rep['wall_render_s']:.2f} s"
+        f" drew {frames} in {rep['wall_render_s']:.2f} s"
         f" ({1e3 * rep['wall_render_s'] / n:.1f} ms/frame);"
         f" encoded in {rep['wall_encode_s']:.2f} s"
     )
-    print(f"wrote {rep['path']} ({rep['frames']} frames, {rep['fps']:g} fps)")
+    print(f"wrote {rep['path']} ({frames}, {rep['fps']:g} fps)")
     return 0
