@@ -462,3 +462,28 @@ def test_render_command_with_the_shipped_agent(tmp_path, capsys):
 
     with Image.open(out) as im:
         assert im.n_frames == 10
+
+
+def test_render_is_deterministic(tmp_path):
+    from uuv_marl.video import render_episode
+
+    a, b = tmp_path / "a.gif", tmp_path / "b.gif"
+    for p in (a, b):
+        render_episode("paper_disturbed_v0", str(p), seconds=0.5, seed=7, progress=False,
+                       size=(320, 240))  # fmt: skip
+    assert a.read_bytes() == b.read_bytes()
+
+
+@pytest.mark.slow
+def test_sixty_second_video_renders_within_sixty_seconds(tmp_path):
+    """Issue 14's speed target: 60 s at 20 fps (1200 frames, 640×480) in ≤ 60 s of
+    simulation + drawing + encoding (on a machine that is not overloaded)."""
+    pytest.importorskip("imageio_ffmpeg")
+    from uuv_marl.video import render_episode
+
+    rep = render_episode("paper_v0", str(tmp_path / "v.mp4"), seconds=60, progress=False)
+    assert rep["frames"] == 1200
+    total = rep["wall_sim_s"] + rep["wall_render_s"] + rep["wall_encode_s"]
+    print(f"sim {rep['wall_sim_s']:.2f} s, draw {rep['wall_render_s']:.2f} s, "
+          f"encode {rep['wall_encode_s']:.2f} s")  # fmt: skip
+    assert total <= 60.0, rep
