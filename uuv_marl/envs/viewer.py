@@ -451,18 +451,18 @@ class FormationViewer:
         w, hh = cam.plan_px
         b = cam.bounds()
         self._update_grid(b, w, hh)
-        # paths near the view (NaN outside breaks the lines)
+        # the paths near the vehicles (NaN outside breaks the lines): the plan view shows
+        # the stretch under its window at any depth, the elevation view only the stretch
+        # inside the camera's box (not far-away parts that project onto the same east)
         n_lo, n_hi = b["north"]
         e_lo, e_hi = b["east"]
         d_lo, d_hi = b["depth"]
         pad = 0.1 * (e_hi - e_lo)
         plan_seg, elev_seg = [], []
         for pts in self._path_pts:
-            inside_pe = (
-                (pts[:, 1] >= e_lo - pad) & (pts[:, 1] <= e_hi + pad)
-            )  # fmt: skip
-            sel_p = inside_pe & (pts[:, 0] >= n_lo - pad) & (pts[:, 0] <= n_hi + pad)
-            sel_e = inside_pe & (pts[:, 2] >= d_lo - pad) & (pts[:, 2] <= d_hi + pad)
+            sel_p = (pts[:, 1] >= e_lo - pad) & (pts[:, 1] <= e_hi + pad)
+            sel_p &= (pts[:, 0] >= n_lo - pad) & (pts[:, 0] <= n_hi + pad)
+            sel_e = sel_p & (pts[:, 2] >= d_lo - pad) & (pts[:, 2] <= d_hi + pad)
             plan_seg.append(self._masked(pts, sel_p, cam.plan_xy(pts[:, 0], pts[:, 1])))
             elev_seg.append(self._masked(pts, sel_e, cam.elev_xy(pts[:, 1], pts[:, 2])))
         pv, ev = self._views["plan"], self._views["elev"]
