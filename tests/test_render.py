@@ -487,3 +487,19 @@ def test_sixty_second_video_renders_within_sixty_seconds(tmp_path):
     print(f"sim {rep['wall_sim_s']:.2f} s, draw {rep['wall_render_s']:.2f} s, "
           f"encode {rep['wall_encode_s']:.2f} s")  # fmt: skip
     assert total <= 60.0, rep
+
+
+def test_info_strips_default_on_when_there_is_data():
+    env = uuv_marl.parallel_env("helix3_v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.render()
+    assert env.unwrapped._viewer._strip is not None  # the envs attach their batch
+    sim = env.unwrapped.batch.sim
+    bare = FormationViewer(sim.paths)  # e.g. UUVVecEnv.render: positions only
+    bare.reset(sim.eta[0])
+    assert _is_frame(bare.render()) and bare._strip is None
+    given = FormationViewer(sim.paths)
+    given.reset(sim.eta[0])
+    given.record(sim.eta[0], 0.05, errors=np.ones((3, 2)))
+    given.render()
+    assert given._strip is not None

@@ -9,7 +9,7 @@
   ``trail_seconds`` and a glyph per vehicle ``vehicle_length`` metres long, oriented by its
   pitch θ and yaw ψ;
 - **overview** (top right): the whole paths from above, the vehicles and the camera's view;
-- **information strips** (``info=True``, bottom right): per vehicle the true cross-track
+- **information strips** (bottom right; ``info``, on when there are errors to show): per vehicle the true cross-track
   (y₁, solid) and vertical (z₁, dashed) errors over time, and the coordination error
   max|γᵢ − γⱼ|, on a symmetric-log scale; failures are marked in the strips and the views
   (which vehicle, which cause).  The errors, γ and failures are read from the
@@ -107,7 +107,8 @@ class FormationViewer:
     after every step (cheap: stores the state); :meth:`render` draws.
 
     ``trail_seconds`` — length of the trails (simulated s); ``info`` — draw the information
-    strips; ``duration`` — time span of the strips (s; default: the attached scenario's
+    strips (default ``None``: if the viewer is attached to a batch or was given errors
+    before its first frame); ``duration`` — time span of the strips (s; default: the attached scenario's
     duration, else 60; doubled when exceeded); ``vehicle_length`` — glyph length (m);
     ``camera`` — keyword arguments of :class:`~uuv_marl.envs.camera.FollowCamera`
     (``margin``, ``min_view``, ``tau_centre``...).
@@ -123,7 +124,7 @@ class FormationViewer:
         names: Sequence[str] | None = None,
         *,
         trail_seconds: float = 20.0,
-        info: bool = True,
+        info: bool | None = None,
         duration: float | None = None,
         vehicle_length: float = 4.0,
         camera: dict | None = None,
@@ -147,7 +148,7 @@ class FormationViewer:
         if len(self.names) != self.n:
             raise ValueError(f"names: expected {self.n} names, got {len(self.names)}")
         self.trail_seconds = float(trail_seconds)
-        self.info = bool(info)
+        self.info = None if info is None else bool(info)
         self.vehicle_length = float(vehicle_length)
         self._duration = None if duration is None else float(duration)
         self.camera = FollowCamera(**(camera or {}))
@@ -248,6 +249,10 @@ class FormationViewer:
             fig = Figure(figsize=size, dpi=dpi)
             FigureCanvasAgg(fig)
         self._fig = fig
+        if self.info is None:
+            self.info = self._source is not None or bool(
+                np.isfinite(self._hist.err[: self._hist.k]).any()
+            )
         self._col = col = _colors(self.n)
         fs = 6.5
         self._fs = fs
