@@ -242,6 +242,8 @@ class FormationViewer:
             plt.ion()
             fig = plt.figure(figsize=size, dpi=dpi)
             fig.canvas.mpl_connect("resize_event", self._on_resize)
+            if _interactive_backend():  # pragma: no cover - needs a display
+                plt.show(block=False)
         else:
             from matplotlib.backends.backend_agg import FigureCanvasAgg
             from matplotlib.figure import Figure
