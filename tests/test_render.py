@@ -503,3 +503,23 @@ def test_info_strips_default_on_when_there_is_data():
     given.record(sim.eta[0], 0.05, errors=np.ones((3, 2)))
     given.render()
     assert given._strip is not None
+
+
+def test_vehicle_glyphs_are_sized_in_metres_and_oriented_by_pitch_and_yaw():
+    env = uuv_marl.parallel_env("helix3_v0")
+    paths = env.unwrapped.batch.sim.paths
+    v = FormationViewer(paths, vehicle_length=5.0)
+    th, psi = 0.3, 0.8
+    eta = np.array([[10.0, 20.0, 8.0, th, psi], [30.0, 0.0, 9.0, 0.0, 0.0], [0, 5, 8, 0, -1.0]])
+    v.reset(eta)
+    v.render()
+    plan, elev = v._glyphs()
+    mpp = v.camera.mpp
+    nose, tail = plan[0][0], 0.5 * (plan[0][2] + plan[0][3])  # vertices: nose … tail corners
+    d = (nose - tail) * mpp  # metres, (east, north)
+    assert np.isclose(np.hypot(*d), 5.0 * np.cos(th))  # foreshortened by the pitch
+    assert np.isclose(np.arctan2(d[0], d[1]), psi)  # yaw from north towards east
+    nose, tail = elev[0][0], 0.5 * (elev[0][2] + elev[0][3])
+    d = (nose - tail) * mpp  # (east, up)
+    assert np.isclose(d[1], 5.0 * np.sin(th))  # nose up for θ > 0 (z is down)
+    assert np.isclose(d[0], 5.0 * np.cos(th) * np.sin(psi))
