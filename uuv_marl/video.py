@@ -146,8 +146,8 @@ def render_episode(
     Frame ``k`` (k = 0 … round(seconds·fps) − 1) shows the state at the first control step
     at or after t = k / fps, so the video plays in real time.  A ``.png`` ``out`` gets only
     the last frame.  The episode stops early if a vehicle fails (the last frame marks it).
-    Returns a report: frames written, the file, simulated time and the wall times of the
-    simulation, the drawing and the encoding (s).
+    Returns a report: frames written, the file, simulated time, the wall times of the
+    simulation, the drawing and the encoding and the CPU time of the drawing (s).
     """
     from uuv_marl.envs.batch import BatchEnv
     from uuv_marl.envs.viewer import FormationViewer
@@ -198,7 +198,7 @@ def render_episode(
         from tqdm import tqdm
 
         bar = tqdm(total=n_frames, unit="frame", desc="render", file=sys.stderr, leave=False)
-    t_sim = t_draw = t_write = 0.0
+    t_sim = t_draw = t_write = cpu_draw = 0.0
     step = 0
     ended = ""
     try:
@@ -226,7 +226,9 @@ def render_episode(
                     if bar is not None:
                         bar.update(1)
                     continue
+                c1 = time.process_time()
                 frame = viewer.render()
+                cpu_draw += time.process_time() - c1
                 t2 = time.perf_counter()
                 writer.append(frame)
                 t3 = time.perf_counter()
@@ -253,6 +255,7 @@ def render_episode(
         "ended": ended,
         "wall_sim_s": t_sim,
         "wall_render_s": t_draw,
+        "cpu_render_s": cpu_draw,
         "wall_encode_s": t_write,
         "message": writer.message,
     }
@@ -398,7 +401,7 @@ def _run(args: argparse.Namespace) -> int:
     print(
         f"simulated {rep['sim_seconds']:.2f} s ({rep['steps']} steps) in {rep['wall_sim_s']:.2f} s;"
         f" drew {frames} in {rep['wall_render_s']:.2f} s"
-        f" ({1e3 * rep['wall_render_s'] / n:.1f} ms/frame);"
+        f" ({1e3 * rep['wall_render_s'] / n:.1f} ms/frame, CPU {rep['cpu_render_s']:.2f} s);"
         f" encoded in {rep['wall_encode_s']:.2f} s"
     )
     print(f"wrote {rep['path']} ({frames}, {rep['fps']:g} fps)")

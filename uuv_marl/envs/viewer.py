@@ -310,7 +310,10 @@ class FormationViewer:
         )  # fmt: skip
         (self._scale_bar,) = pv["ax"].plot([], [], "-", color="k", lw=2.0, solid_capstyle="butt")
         anim(self._scale_bar)
-        self._scale_txt = anim(pv["ax"].text(0, 0, "", fontsize=fs, ha="left", va="bottom"))
+        # the scale label sits at a fixed place and is static (new background when the
+        # grid step changes, which is rare): text is the costliest artist to redraw
+        self._scale_txt = pv["ax"].text(4.0, 5.0, "", fontsize=fs, ha="left", va="bottom")
+        self._step = None
         self._fail_txt = anim(
             pv["ax"].text(
                 0.01, 0.985, "", transform=pv["ax"].transAxes, fontsize=fs, ha="left",
@@ -387,13 +390,13 @@ class FormationViewer:
                 transform=ax.get_yaxis_transform(),
             )  # fmt: skip
         self._dyn = dyn
+        self._layout_panels()
 
     def _on_resize(self, event) -> None:  # pragma: no cover - needs a GUI backend
         self._bg = None
 
-    def _static_update(self) -> None:
-        """Refresh what lives in the cached background, then capture it."""
-        fig = self._fig
+    def _layout_panels(self) -> None:
+        """Plan / elevation data coordinates = display pixels; tell the camera the sizes."""
         for key in ("plan", "elev"):
             ax = self._views[key]["ax"]
             bb = ax.get_window_extent()
@@ -402,6 +405,11 @@ class FormationViewer:
         pb = self._views["plan"]["ax"].get_window_extent()
         eb = self._views["elev"]["ax"].get_window_extent()
         self.camera.set_panels((pb.width, pb.height), eb.height)
+
+    def _static_update(self) -> None:
+        """Refresh what lives in the cached background, then capture it."""
+        fig = self._fig
+        self._layout_panels()
         st = self._strip
         if st is not None:
             ax = st["ax"]
@@ -441,6 +449,11 @@ class FormationViewer:
         k = h.k
         t_now = self._time
         cam.update(self._visible_pts(), t_now)
+        step = nice_step(cam.mpp * cam.plan_px[0], 5)
+        if step != self._step:
+            self._step = step
+            self._scale_txt.set_text(f"{step:g} m")
+            self._bg = None
         # strips: grow the error range if needed (static labels change → new background)
         st = self._strip
         if st is not None and k:
@@ -537,7 +550,7 @@ class FormationViewer:
 
     def _update_grid(self, b, w, h) -> None:
         cam = self.camera
-        step = nice_step(cam.mpp * w, 5)
+        step = self._step
         n_lo, n_hi = b["north"]
         e_lo, e_hi = b["east"]
         d_lo, d_hi = b["depth"]
@@ -563,8 +576,6 @@ class FormationViewer:
         px = step / cam.mpp
         x0, y0 = 40.0, 8.0
         self._scale_bar.set_data([x0, x0 + px], [y0, y0])
-        self._scale_txt.set_position((x0 + px + 4.0, y0 - 3.0))
-        self._scale_txt.set_text(f"{step:g} m")
 
     def _glyphs(self) -> tuple[list, list]:
         """Vehicle outlines (plan and elevation, pixels): a hull ``vehicle_length`` long and
