@@ -1,4 +1,4 @@
-"""PettingZoo environment (uuv_formation_v0): API conformance, determinism, composition,
+"""PettingZoo environment (formation_v0): API conformance, determinism, composition,
 bad actions, blow-ups, pickling and the other bundled scenarios."""
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def test_formation_v0_module():
 def test_agents_spaces_metadata():
     env = uuv_marl.parallel_env()
     assert env.metadata == {
-        "name": "uuv_formation_v0",
+        "name": "formation_v0",
         "render_modes": ["human", "rgb_array"],
         "render_fps": 20,
         "is_parallelizable": True,

@@ -1,6 +1,6 @@
 """uuv-marl: coordinated 3D path following by underactuated UUVs.
 
-Multi-agent (PettingZoo, ``uuv_formation_v0``)::
+Multi-agent (PettingZoo, ``formation_v0``)::
 
     import uuv_marl
     env = uuv_marl.parallel_env("paper_v0")      # or uuv_marl.env() (AEC), uuv_marl.raw_env

@@ -2,7 +2,7 @@
 
 - :class:`BatchEnv` — the batched core (arrays in, arrays out);
 - :func:`parallel_env` / :func:`env` / :data:`raw_env` — PettingZoo parallel and AEC
-  views (``uuv_formation_v0``), :class:`FormationParallelEnv`;
+  views (``formation_v0``), :class:`FormationParallelEnv`;
 - :class:`PathFollowingEnv` / :class:`FormationEnv` — Gymnasium envs registered as
   ``uuv_marl/PathFollowing-v0`` and ``uuv_marl/Formation-v0``;
 - :class:`FormationViewer`, :func:`record_episode`, :func:`save_episode_gif` — rendering.

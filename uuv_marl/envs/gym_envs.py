@@ -25,9 +25,9 @@ from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
 from uuv_marl.envs.parallel import (
     INFO_TERM_NAMES,
     RENDER_MODES,
-    _obs_table,
     check_render_mode,
     failure_strings,
+    fill_doc,
     make_viewer,
     residual_scale,
 )
@@ -147,7 +147,7 @@ class PathFollowingEnv(_BatchGymEnv, EzPickle):
 
         ## Observation Space
 
-        ``Box(-10, 10, (29,), float32)``, never NaN:
+        ``Box(-10, 10, ({OBS_DIM},), float32)``, never NaN:
 
     {OBS_TABLE}
 
@@ -266,7 +266,7 @@ class FormationEnv(_BatchGymEnv, EzPickle):
 
         ## Observation Space
 
-        ``Box(-10, 10, (N·29,), float32)``: the N per-vehicle observations concatenated, each:
+        ``Box(-10, 10, (N·{OBS_DIM},), float32)``: the N per-vehicle observations concatenated, each:
 
     {OBS_TABLE}
 
@@ -366,5 +366,5 @@ class FormationEnv(_BatchGymEnv, EzPickle):
 
 
 for _cls in (PathFollowingEnv, FormationEnv):
-    _cls.__doc__ = (_cls.__doc__ or "").replace("{OBS_TABLE}", _obs_table())
+    _cls.__doc__ = fill_doc(_cls.__doc__)
 assert INFO_TERM_NAMES[:-1] == TERM_NAMES

@@ -1,4 +1,4 @@
-"""PettingZoo ``ParallelEnv`` for coordinated path following (``uuv_formation_v0``).
+"""PettingZoo ``ParallelEnv`` for coordinated path following (``formation_v0``).
 
 A thin adapter over one :class:`~uuv_marl.envs.batch.BatchEnv` with ``batch_size=1``:
 observations, rewards, termination and action composition all come from the shared
@@ -25,9 +25,8 @@ import numpy as np
 from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
-from uuv_marl.envs import observation as _obs_mod
 from uuv_marl.envs.batch import BatchEnv
-from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
+from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, obs_table
 from uuv_marl.envs.reward import TERM_NAMES
 from uuv_marl.residual import TAU_MAX
 from uuv_marl.scenario import Scenario, load_scenario
@@ -42,12 +41,14 @@ INFO_TERM_NAMES = (*TERM_NAMES, FAILURE_TERM)
 
 
 def _obs_table() -> str:
-    """The observation table of :mod:`uuv_marl.envs.observation`'s docstring."""
-    lines = (_obs_mod.__doc__ or "").splitlines()
-    rule = [k for k, ln in enumerate(lines) if ln.startswith("=====")]
-    if len(rule) < 3:
-        return ""
-    return "\n".join("    " + ln for ln in lines[rule[0] : rule[-1] + 1])
+    """The observation table of :data:`uuv_marl.envs.observation.OBS_LAYOUT`, indented for
+    the env docstrings."""
+    return obs_table(indent="    ")
+
+
+def fill_doc(doc: str | None) -> str:
+    """``doc`` with ``{OBS_TABLE}`` and ``{OBS_DIM}`` filled in from the observation layout."""
+    return (doc or "").replace("{OBS_TABLE}", _obs_table()).replace("{OBS_DIM}", str(OBS_DIM))
 
 
 def check_render_mode(render_mode):
@@ -121,13 +122,13 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
 
         ## Observation Space
 
-        Per agent ``Box(-10, 10, (29,), float32)``; only local and neighbour information
+        Per agent ``Box(-10, 10, ({OBS_DIM},), float32)``; only local and neighbour information
         (names in :data:`uuv_marl.envs.observation.OBS_NAMES`):
 
     {OBS_TABLE}
 
         Observations are never NaN (non-finite entries are replaced by 0).  ``state()``
-        (``state_space`` ``Box(-10, 10, (N·29 + 1,), float32)``) is the centralised view: all
+        (``state_space`` ``Box(-10, 10, (N·{OBS_DIM} + 1,), float32)``) is the centralised view: all
         agents' observations followed by the episode time fraction.
 
         ## Rewards
@@ -178,7 +179,7 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
     """
 
     metadata = {
-        "name": "uuv_formation_v0",
+        "name": "formation_v0",
         "render_modes": list(RENDER_MODES),
         "render_fps": 20,
         "is_parallelizable": True,
@@ -363,7 +364,7 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         return observations, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
-        """Global state (N·29 + 1,) float32: all observations and the time fraction."""
+        """Global state (N·OBS_DIM + 1,) float32: all observations and the time fraction."""
         return self.batch.global_state()[0].astype(np.float32)
 
     # ------------------------------------------------------------------ render
@@ -385,9 +386,7 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
             self._viewer = None
 
 
-FormationParallelEnv.__doc__ = (FormationParallelEnv.__doc__ or "").replace(
-    "{OBS_TABLE}", _obs_table()
-)
+FormationParallelEnv.__doc__ = fill_doc(FormationParallelEnv.__doc__)
 
 assert INFO_TERM_NAMES == (
     "cross_track",

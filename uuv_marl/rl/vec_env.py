@@ -13,8 +13,8 @@ Action Space
     ``mode="direct"``; composed by :mod:`uuv_marl.residual` inside the simulator kernel.
 
 Observation Space
-    ``Box(-10, 10, (29,), float32)``: the table of :mod:`uuv_marl.envs.observation`.
-    ``reset``/``step_wait`` return a new (B·N, 29) array each call, written directly by
+    ``Box(-10, 10, (OBS_DIM,), float32)``: the table of :mod:`uuv_marl.envs.observation`.
+    ``reset``/``step_wait`` return a new (B·N, OBS_DIM) array each call, written directly by
     the simulator kernel and never overwritten afterwards (so no defensive copy is made).
 
 Rewards
