@@ -97,7 +97,7 @@ class ObsTable(Directive):
 
 # --------------------------------------------------------------------------- scenario
 
-_PROBES: tuple[Any, ...] = ("\0?", -1e300, -1, [], [[]], 0.5, True)
+_PROBES: tuple[Any, ...] = ("\0?", -1e300, -1, [], [[]], [0.0, 0.0, 0.0], 0.5, True)
 
 
 def _allowed(parse, fld: str) -> str:
@@ -153,6 +153,7 @@ def _field_docs(cls: type | None) -> dict[str, str]:
 
 
 def _spec_table(spec: dict, prefix: str, cls: type | None = None):
+    """key / default / allowed (/ meaning, when the dataclass documents any field)."""
     docs = _field_docs(cls)
     rows = []
     for key, (parse, default) in spec.items():
@@ -164,7 +165,20 @@ def _spec_table(spec: dict, prefix: str, cls: type | None = None):
                 (docs.get(key, ""), False),
             ]
         )
+    if not any(r[3][0] for r in rows):
+        return _mixed_table(["key", "default", "allowed"], [r[:3] for r in rows], [14, 12, 40])
     return _mixed_table(["key", "default", "allowed", "meaning"], rows, [14, 12, 30, 30])
+
+
+def _key_list(lead: str, keys) -> nodes.paragraph:
+    para = nodes.paragraph()
+    para += nodes.Text(lead)
+    for k, key in enumerate(keys):
+        if k:
+            para += nodes.Text(", ")
+        para += nodes.literal(text=key)
+    para += nodes.Text(".")
+    return para
 
 
 def _section(title: str, ident: str, *body):
@@ -225,16 +239,12 @@ class ScenarioReference(Directive):
                 _spec_table(S._CONTROLLER_SPEC, "controller", S.ControllerGains),
             )
         )
-        coord = [
-            [(f.name, True), (_field_docs(S.Coordination).get(f.name, ""), False)]
-            for f in dataclasses.fields(S.Coordination)
-        ]
         out.append(
             _section(
                 "[coordination]",
                 "scenario-coordination",
                 _doc_para(S.Coordination),
-                _mixed_table(["field", "meaning"], coord, [14, 60]),
+                _key_list("Keys: ", [f.name for f in dataclasses.fields(S.Coordination)]),
                 nodes.paragraph(
                     text=(
                         "The graph is given either as adjacency (n × n of 0/1, zero diagonal) "
@@ -272,18 +282,14 @@ class ScenarioReference(Directive):
                 _spec_table(S._EPISODE_SPEC, "episode", S.EpisodeSpec),
             )
         )
-        vdocs = _field_docs(S.VehicleSpec)
-        vrows = [[(k, True), (vdocs.get(k, ""), False)] for k in S._VEHICLE_KEYS]
         kinds = []
         for kind, info in S.PATH_KINDS.items():
-            rows = [[(k, True), ("required", False)] for k in info["required"]]
-            rows += [[(k, True), (_fmt_default(v), False)] for k, v in info["optional"].items()]
             kinds.append(
                 _section(
                     f'path kind "{kind}"',
                     f"path-kind-{kind}",
                     nodes.paragraph(text=info["description"].replace("`", "")),
-                    _mixed_table(["key", "default"], rows, [20, 30]),
+                    _spec_table(S._PATH_SPECS[kind], f"vehicles[i].path.{kind}"),
                 )
             )
         out.append(
@@ -291,7 +297,7 @@ class ScenarioReference(Directive):
                 "[[vehicles]]",
                 "scenario-vehicles",
                 _doc_para(S.VehicleSpec),
-                _mixed_table(["key", "meaning"], vrows, [14, 60]),
+                _key_list("Keys: ", S._VEHICLE_KEYS),
                 nodes.paragraph(
                     text=(
                         "path is an inline table with kind = one of "
