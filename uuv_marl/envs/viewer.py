@@ -744,7 +744,7 @@ def save_episode_gif(env_or_frames, path: str | os.PathLike, fps: int = 20, **re
     ``.gif`` is written with Pillow (looping); ``.mp4`` needs the ``video`` extra
     (``imageio`` and ``imageio-ffmpeg``; ImportError otherwise).
     """
-    from uuv_marl.video import VideoWriter
+    from uuv_marl.envs.video_writer import VideoWriter
 
     if hasattr(env_or_frames, "render"):
         frames = record_episode(env_or_frames, **record_kwargs)
