@@ -64,6 +64,11 @@ COMMANDS: list[Command] = [
     ),
     Command("scenarios", "list the bundled scenarios", "uuv_marl.cli:add_scenarios_parser"),
     Command(
+        "generate",
+        "draw a scenario from a scenario distribution (mixed_v0) and write it as TOML",
+        "uuv_marl.distribution:add_parser",
+    ),
+    Command(
         "show-scenario",
         "print a scenario as resolved (validated, defaults filled in) TOML",
         "uuv_marl.cli:add_show_scenario_parser",

@@ -69,6 +69,7 @@ __all__ = [
     "Scenario",
     "load_scenario",
     "list_scenarios",
+    "is_distribution_file",
     "scenario_from_dict",
     "scenario_to_dict",
     "dump_scenario",
@@ -779,11 +780,26 @@ def _scenario_dirs() -> list[Path]:
     return [d for d in (here / "_scenarios", here.parent / "envs") if d.is_dir()]
 
 
+#: Top-level table that marks a TOML file as a scenario *distribution*
+#: (:mod:`uuv_marl.distribution`), not a scenario.
+DISTRIBUTION_MARKER = "distribution"
+
+
+def is_distribution_file(path: str | os.PathLike[str]) -> bool:
+    """True if the TOML file at ``path`` has a top-level ``[distribution]`` table."""
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except (OSError, tomllib.TOMLDecodeError):
+        return False
+    return isinstance(data.get(DISTRIBUTION_MARKER), Mapping)
+
+
 def list_scenarios() -> list[str]:
-    """Names of the bundled scenarios (``envs/*.toml``)."""
+    """Names of the bundled scenarios (``envs/*.toml``; distribution files are skipped)."""
     names: set[str] = set()
     for d in _scenario_dirs():
-        names.update(p.stem for p in d.glob("*.toml"))
+        names.update(p.stem for p in d.glob("*.toml") if not is_distribution_file(p))
     return sorted(names)
 
 
@@ -816,6 +832,13 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError("", f"{path}: invalid TOML: {exc}") from exc
+    if isinstance(data.get(DISTRIBUTION_MARKER), Mapping):
+        raise ScenarioError(
+            DISTRIBUTION_MARKER,
+            f"{path.name} is a scenario distribution, not a scenario; draw one with "
+            f"uuv_marl.distribution.load_distribution({path.stem!r}).sample(seed) or "
+            f"`uuv-marl generate --distribution {path.stem} --seed S --out FILE`",
+        )
     return scenario_from_dict(data, default_name=path.stem)
 
 

@@ -1,0 +1,216 @@
+"""Scenario distribution mixed_v0: determinism, coverage of the ranges, validity, generate."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from uuv_marl.cli import main
+from uuv_marl.distribution import (
+    GRAPH_KINDS,
+    SEED_RANGES,
+    DistributionError,
+    check_seeds,
+    distribution_from_dict,
+    list_distributions,
+    load_distribution,
+    make_adjacency,
+)
+from uuv_marl.graph import CommGraph
+from uuv_marl.paths import make_path
+from uuv_marl.scenario import (
+    PATH_KINDS,
+    ScenarioError,
+    list_scenarios,
+    load_scenario,
+    tomllib,
+)
+
+N_DRAWS = 60
+
+
+@pytest.fixture(scope="module")
+def dist():
+    return load_distribution("mixed_v0")
+
+
+@pytest.fixture(scope="module")
+def draws(dist):
+    return dist.sample_many(range(N_DRAWS))
+
+
+def _graph_kind(A: np.ndarray) -> str:
+    """Classify an adjacency matrix into the graph families (first match)."""
+    n = len(A)
+    ring_d = np.zeros((n, n))
+    ring_u = np.zeros((n, n))
+    line = np.zeros((n, n))
+    for i in range(n):
+        ring_d[i, (i - 1) % n] = 1
+        ring_u[i, (i - 1) % n] = ring_u[i, (i + 1) % n] = 1
+    for i in range(n - 1):
+        line[i, i + 1] = line[i + 1, i] = 1
+    np.fill_diagonal(ring_u, 0)
+    full = 1 - np.eye(n)
+    for name, M in (("complete", full), ("undirected_ring", ring_u), ("directed_ring", ring_d),
+                    ("line", line)):  # fmt: skip
+        if np.array_equal(A, M):
+            return name
+    return "random_strongly_connected"
+
+
+def test_same_seed_same_scenario_independent_of_global_rng(dist):
+    np.random.seed(1)
+    a = dist.sample(123)
+    np.random.seed(2)
+    np.random.random(10)
+    b = load_distribution("mixed_v0").sample(123)
+    assert a == b
+    assert a.name == "mixed_v0_s123"
+    assert dist.sample(124) != a
+    assert dist.sample_many([123, 124]) == [a, dist.sample(124)]
+
+
+def test_forced_vehicle_count(dist):
+    for n in (2, 5, 8):
+        sc = dist.sample(7, n_vehicles=n)
+        assert sc.n_vehicles == n
+        assert len(sc.coordination.K) == n
+    assert dist.sample(7, n_vehicles=3) == dist.sample(7, n_vehicles=3)
+    with pytest.raises(DistributionError, match=r"n_vehicles.*\[2, 8\]"):
+        dist.sample(7, n_vehicles=9)
+    with pytest.raises(DistributionError, match="seed"):
+        dist.sample(-1)
+
+
+def test_ranges_are_covered(draws, dist):
+    kinds = {sc.vehicles[0].path.kind for sc in draws}
+    assert kinds == set(PATH_KINDS)
+    ns = [sc.n_vehicles for sc in draws]
+    assert min(ns) == 2 and max(ns) == 8
+    graphs = {
+        _graph_kind(np.asarray(sc.coordination.adjacency)) for sc in draws if sc.n_vehicles > 3
+    }
+    assert graphs == set(GRAPH_KINDS)
+    durations = [sc.duration for sc in draws]
+    assert min(durations) >= 90.0 and max(durations) <= 200.0
+    assert max(durations) - min(durations) > 60.0
+    ref = load_scenario("paper_disturbed_v0").disturbances
+    n_clean = 0
+    offsets, headings, speeds = [], [], []
+    for sc in draws:
+        assert all(v.path.kind == sc.vehicles[0].path.kind for v in sc.vehicles)
+        d = sc.disturbances
+        assert 0.0 <= d.current.speed <= ref.current.speed
+        assert 0.0 <= d.noise.pos <= ref.noise.pos and 0.0 <= d.noise.rate <= ref.noise.rate
+        assert 0.0 <= d.mismatch.p <= ref.mismatch.p
+        assert 0.0 <= d.comm.dropout <= ref.comm.dropout and 0 <= d.comm.delay <= ref.comm.delay
+        assert 0.0 <= d.init.pos <= ref.init.pos
+        assert 0.0 <= d.init.heading_deg <= ref.init.heading_deg
+        if d.limits.enabled:
+            assert d.limits.T_x >= ref.limits.T_x and d.limits.M_y >= ref.limits.M_y
+        clean = not (d.limits.enabled or d.noise.enabled or d.current.enabled) and (
+            d.mismatch.p == 0 and d.comm.dropout == 0 and d.comm.delay == 0 and d.init.pos == 0
+        )
+        n_clean += clean
+        assert 1.5 <= sc.coordination.v_D <= 4.5
+        for v in sc.vehicles:
+            p = make_path(v.path.as_dict() | {"kind": v.path.kind})
+            off = np.asarray(v.eta0[:3]) - p.point(0.0)
+            offsets.append(float(np.linalg.norm(off)))
+            psi_f = float(p.angles(0.0)[0])
+            headings.append(abs((v.eta0[4] - psi_f + math.pi) % (2 * math.pi) - math.pi))
+            speeds.append(v.nu0[0])
+    assert 0 < n_clean < len(draws)
+    assert max(offsets) <= 20.0 + 1e-9 and max(offsets) > 15.0
+    assert max(headings) <= math.pi + 1e-9 and max(headings) > math.radians(150)
+    assert min(speeds) >= 1.5 and max(speeds) <= 4.5 and max(speeds) - min(speeds) > 2.0
+    currents = [sc.disturbances.current.speed for sc in draws]
+    assert max(currents) > 0.2  # magnitudes reach up to the reference, not just "on/off"
+
+
+def test_every_draw_is_valid_and_followable(draws, dist):
+    for sc in draws:
+        CommGraph(np.asarray(sc.coordination.adjacency))  # strongly connected
+        for v in sc.vehicles:
+            p = make_path(v.path.as_dict() | {"kind": v.path.kind})
+            tau = np.linspace(0.0, p.tau_max, 2001)
+            c1, c2 = p.curvature(tau)
+            assert max(np.abs(c1).max(), np.abs(c2).max()) <= dist.max_curvature * (1 + 1e-6)
+            # long enough for the episode at the desired speed
+            assert p.length >= 1.3 * sc.coordination.v_D * sc.duration
+
+
+def test_graph_families_are_strongly_connected():
+    rng = np.random.default_rng(0)
+    for kind in GRAPH_KINDS:
+        for n in range(2, 9):
+            A = make_adjacency(kind, n, rng)
+            CommGraph(A)
+            assert _graph_kind(A) == kind or kind == "random_strongly_connected" or n <= 3
+
+
+def test_generate_round_trip(tmp_path, dist, capsys):
+    out = tmp_path / "s.toml"
+    assert (
+        main(["generate", "--distribution", "mixed_v0", "--seed", "900003", "--out", str(out)]) == 0
+    )
+    again = load_scenario(out)
+    assert again == dist.sample(900003)
+    assert "wrote" in capsys.readouterr().out
+    assert main(["generate", "--seed", "5", "--n-vehicles", "3"]) == 0
+    text = capsys.readouterr().out
+    assert tomllib.loads(text)["name"] == "mixed_v0_s5"
+    assert main(["generate", "--seed", "5", "--n-vehicles", "12"]) == 2
+    assert "n_vehicles" in capsys.readouterr().err
+
+
+def test_distribution_files_are_not_scenarios():
+    assert "mixed_v0" not in list_scenarios()
+    assert "mixed_v0" in list_distributions()
+    with pytest.raises(ScenarioError, match="distribution"):
+        load_scenario("mixed_v0")
+    with pytest.raises(DistributionError, match="unknown distribution"):
+        load_distribution("paper_v1")
+
+
+def test_bad_distribution_names_the_field(dist):
+    with open(dist.source, "rb") as fh:
+        good = tomllib.load(fh)
+
+    def broken(path: tuple[str, ...], value):
+        import copy
+
+        d = copy.deepcopy(good)
+        node = d
+        for k in path[:-1]:
+            node = node[k]
+        node[path[-1]] = value
+        return d
+
+    cases = [
+        (("ranges", "n_vehicles"), [8, 2], "ranges.n_vehicles"),
+        (("ranges", "duration_s"), [30.0, 200.0], r"ranges.duration_s\[0\].*\[90, 3600\]"),
+        (("ranges", "heading_offset_deg"), [0.0, 200.0], r"ranges.heading_offset_deg\[1\]"),
+        (("paths", "kinds"), ["circle"], "paths.kinds.*unknown kind 'circle'"),
+        (("graph", "kinds"), ["star"], "graph.kinds"),
+        (("disturbances", "p_off"), 1.5, "disturbances.p_off"),
+        (("paths", "lawnmower", "spacing_m"), [10.0, 80.0], "paths.lawnmower.spacing_m"),
+        (("ranges", "bogus"), 1.0, "ranges.bogus.*unknown key"),
+    ]
+    for path, value, pattern in cases:
+        with pytest.raises(DistributionError, match=pattern):
+            distribution_from_dict(broken(path, value))
+
+
+def test_seed_ranges_are_disjoint_and_checked():
+    spans = sorted(SEED_RANGES.values())
+    for (a0, a1), (b0, _) in zip(spans, spans[1:], strict=False):
+        assert a0 <= a1 < b0
+    assert check_seeds([900_000, 900_999], "heldout") == [900_000, 900_999]
+    with pytest.raises(ValueError, match="tune scenario seeds"):
+        check_seeds([100_000, 900_000], "tune")
+    with pytest.raises(ValueError, match="train"):
+        check_seeds([100_000], "train")

@@ -1,0 +1,681 @@
+"""Scenario distributions: deterministic random scenarios drawn from a TOML description.
+
+A distribution file (``envs/mixed_v0.toml``) has a top-level ``[distribution]`` table;
+:func:`uuv_marl.scenario.load_scenario` refuses such files and ``list_scenarios`` skips
+them.  :func:`load_distribution` reads one; :meth:`Distribution.sample` turns a seed into a
+normal, validated :class:`~uuv_marl.scenario.Scenario` named ``<name>_s<seed>``::
+
+    from uuv_marl.distribution import load_distribution
+    dist = load_distribution("mixed_v0")
+    sc = dist.sample(123)                   # same seed -> identical Scenario
+    sc4 = dist.sample(123, n_vehicles=4)    # force N (fixed-N slots)
+
+Every draw uses its own generator ``np.random.default_rng([crc32(name), seed])`` (never the
+global RNG).  Paths whose curvature exceeds ``paths.max_curvature`` are redrawn from the
+same generator, so the result is still a function of the seed alone.
+
+Seed ranges (:data:`SEED_RANGES`, inclusive) keep training, tuning, model selection and the
+held-out suite disjoint; :func:`check_seeds` enforces them.
+
+CLI: ``uuv-marl generate --distribution mixed_v0 --seed S --out f.toml``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import zlib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uuv_marl.scenario import (
+    DISTRIBUTION_MARKER,
+    PATH_KINDS,
+    Scenario,
+    ScenarioError,
+    _scenario_dirs,
+    load_scenario,
+    scenario_from_dict,
+    scenario_to_dict,
+    tomllib,
+)
+
+__all__ = [
+    "SEED_RANGES",
+    "GRAPH_KINDS",
+    "Distribution",
+    "DistributionError",
+    "load_distribution",
+    "list_distributions",
+    "check_seeds",
+    "seed_range",
+    "make_adjacency",
+    "add_parser",
+]
+
+#: Disjoint seed ranges (inclusive bounds) of the scenario draws.  Episode seeds inside one
+#: scenario (disturbance draws) are separate: ``evaluate`` uses 1000…1019.
+SEED_RANGES: dict[str, tuple[int, int]] = {
+    "train": (0, 99_999),
+    "tune": (100_000, 109_999),
+    "select": (200_000, 200_999),
+    "heldout": (900_000, 900_999),
+}
+
+GRAPH_KINDS = ("directed_ring", "undirected_ring", "line", "random_strongly_connected", "complete")
+
+_MAX_REDRAWS = 50
+
+
+class DistributionError(ScenarioError):
+    """Invalid distribution file or request; ``field`` is the dotted key."""
+
+
+def seed_range(purpose: str) -> range:
+    """The seeds reserved for ``purpose`` (a key of :data:`SEED_RANGES`) as a ``range``."""
+    if purpose not in SEED_RANGES:
+        raise ValueError(f"purpose: must be one of {', '.join(SEED_RANGES)}, got {purpose!r}")
+    lo, hi = SEED_RANGES[purpose]
+    return range(lo, hi + 1)
+
+
+def check_seeds(seeds: Iterable[int], purpose: str) -> list[int]:
+    """Return ``seeds`` as ints; raise ValueError if one lies outside ``purpose``'s range."""
+    r = seed_range(purpose)
+    out = [int(s) for s in seeds]
+    bad = [s for s in out if s not in r]
+    if bad:
+        raise ValueError(
+            f"{purpose} scenario seeds must be in {r.start}…{r.stop - 1} "
+            f"(SEED_RANGES[{purpose!r}]), got {bad[0]}"
+            + (f" and {len(bad) - 1} more" if len(bad) > 1 else "")
+        )
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# File parsing
+# --------------------------------------------------------------------------------------
+
+
+def _get(d: Mapping[str, Any], key: str, fld: str) -> Any:
+    if key not in d:
+        raise DistributionError(f"{fld}.{key}" if fld else key, "required key is missing")
+    return d[key]
+
+
+def _number(v: Any, fld: str, lo: float, hi: float) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise DistributionError(fld, f"expected a number in [{lo:g}, {hi:g}], got {v!r}")
+    x = float(v)
+    if not (lo <= x <= hi):
+        raise DistributionError(fld, f"must be in [{lo:g}, {hi:g}], got {x:g}")
+    return x
+
+
+def _interval(v: Any, fld: str, lo: float, hi: float) -> tuple[float, float]:
+    if not isinstance(v, list) or len(v) != 2:
+        raise DistributionError(fld, f"expected [low, high] within [{lo:g}, {hi:g}], got {v!r}")
+    a = _number(v[0], f"{fld}[0]", lo, hi)
+    b = _number(v[1], f"{fld}[1]", lo, hi)
+    if a > b:
+        raise DistributionError(fld, f"low must be <= high, got [{a:g}, {b:g}]")
+    return a, b
+
+
+def _kinds(v: Any, fld: str, allowed: Sequence[str]) -> tuple[str, ...]:
+    if not isinstance(v, list) or not v:
+        raise DistributionError(fld, f"expected a non-empty list of {', '.join(allowed)}")
+    for k in v:
+        if k not in allowed:
+            raise DistributionError(fld, f"unknown kind {k!r}; allowed: {', '.join(allowed)}")
+    return tuple(v)
+
+
+def _check_keys(d: Any, allowed: Sequence[str], fld: str) -> Mapping[str, Any]:
+    if not isinstance(d, Mapping):
+        raise DistributionError(fld, f"expected a table, got {d!r}")
+    for k in d:
+        if k not in allowed:
+            raise DistributionError(
+                f"{fld}.{k}" if fld else k, f"unknown key {k!r}; allowed keys: {', '.join(allowed)}"
+            )
+    return d
+
+
+_RANGE_SPEC: dict[str, tuple[float, float]] = {
+    "n_vehicles": (2, 32),
+    "duration_s": (90.0, 3600.0),
+    "v_D": (1.5, 4.5),
+    "K": (0.01, 100.0),
+    "initial_speed": (0.0, 6.0),
+    "start_offset_m": (0.0, 45.0),
+    "heading_offset_deg": (0.0, 180.0),
+    "vehicle_spacing_m": (1.0, 200.0),
+    "start_depth_m": (-1000.0, 1000.0),
+}
+_SCALAR_SPEC: dict[str, tuple[float, float]] = {
+    "max_depth_offset_m": (0.0, 45.0),
+    "length_factor": (1.0, 10.0),
+    "length_margin_m": (0.0, 10_000.0),
+}
+_FAMILY_SPEC: dict[str, dict[str, tuple[float, float]]] = {
+    "polynomial": {"bend": (0.0, 1.0)},
+    "line": {},
+    "helix": {"radius_m": (1.0, 1000.0), "pitch_m": (-100.0, 100.0)},
+    "lawnmower": {
+        "leg_length_m": (10.0, 5000.0),
+        "spacing_m": (2.0, 1000.0),
+        "depth_step_m": (-50.0, 50.0),
+    },
+    "spline": {"segment_m": (5.0, 1000.0), "turn_deg": (0.0, 90.0)},
+}
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A parsed distribution file; :meth:`sample` draws scenarios from it."""
+
+    name: str
+    version: int
+    description: str
+    base: Scenario
+    reference: Scenario
+    ranges: Mapping[str, tuple[float, float]]
+    scalars: Mapping[str, float]
+    path_kinds: tuple[str, ...]
+    max_curvature: float
+    climb: tuple[float, float]
+    families: Mapping[str, Mapping[str, tuple[float, float]]]
+    graph_kinds: tuple[str, ...]
+    extra_edge_prob: float
+    p_clean: float
+    p_off: float
+    source: str = ""
+
+    # ---------------------------------------------------------------- sampling
+    def sample(self, seed: int, n_vehicles: int | None = None) -> Scenario:
+        """The scenario of draw ``seed`` (an int >= 0); ``n_vehicles`` forces N."""
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise DistributionError("seed", f"must be an integer >= 0, got {seed!r}")
+        lo, hi = (int(x) for x in self.ranges["n_vehicles"])
+        if n_vehicles is not None and (
+            isinstance(n_vehicles, bool)
+            or not isinstance(n_vehicles, (int, np.integer))
+            or not lo <= n_vehicles <= hi
+        ):
+            raise DistributionError(
+                "n_vehicles",
+                f"must be an integer in [{lo}, {hi}] ({self.name}), got {n_vehicles!r}",
+            )
+        rng = np.random.default_rng([zlib.crc32(self.name.encode()), int(seed)])
+        return _draw(self, rng, int(seed), None if n_vehicles is None else int(n_vehicles))
+
+    def sample_many(self, seeds: Iterable[int], n_vehicles: int | None = None) -> list[Scenario]:
+        """``[self.sample(s, n_vehicles) for s in seeds]``."""
+        return [self.sample(s, n_vehicles) for s in seeds]
+
+
+def list_distributions() -> list[str]:
+    """Names of the bundled distribution files (``envs/*.toml`` with ``[distribution]``)."""
+    from uuv_marl.scenario import is_distribution_file
+
+    names: set[str] = set()
+    for d in _scenario_dirs():
+        names.update(p.stem for p in d.glob("*.toml") if is_distribution_file(p))
+    return sorted(names)
+
+
+def _resolve(name_or_path: str | os.PathLike[str]) -> Path:
+    s = os.fspath(name_or_path)
+    if isinstance(name_or_path, os.PathLike) or s.endswith(".toml") or os.sep in s:
+        p = Path(s)
+        if not p.is_file():
+            raise FileNotFoundError(f"distribution file not found: {s}")
+        return p
+    for d in _scenario_dirs():
+        cand = d / f"{s}.toml"
+        if cand.is_file():
+            return cand
+    raise DistributionError(
+        "distribution",
+        f"unknown distribution {s!r}; bundled distributions: {', '.join(list_distributions())}",
+    )
+
+
+def load_distribution(name_or_path: str | os.PathLike[str]) -> Distribution:
+    """Load a bundled distribution by name (``"mixed_v0"``) or a ``.toml`` file by path."""
+    path = _resolve(name_or_path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise DistributionError("", f"{path}: invalid TOML: {exc}") from exc
+    return distribution_from_dict(data, source=str(path))
+
+
+def distribution_from_dict(data: Mapping[str, Any], source: str = "") -> Distribution:
+    """Validate a TOML-shaped mapping (see ``envs/mixed_v0.toml``) -> :class:`Distribution`."""
+    top = _check_keys(data, [DISTRIBUTION_MARKER, "ranges", "paths", "graph", "disturbances"], "")
+    if DISTRIBUTION_MARKER not in top:
+        raise DistributionError(
+            DISTRIBUTION_MARKER, "required table [distribution] is missing (is this a scenario?)"
+        )
+    head = _check_keys(
+        top[DISTRIBUTION_MARKER], ["name", "version", "description", "base"], "distribution"
+    )
+    name = _get(head, "name", "distribution")
+    if not isinstance(name, str) or not name:
+        raise DistributionError("distribution.name", f"expected a non-empty string, got {name!r}")
+    version = head.get("version", 0)
+    if isinstance(version, bool) or not isinstance(version, int) or version < 0:
+        raise DistributionError("distribution.version", f"must be an integer >= 0, got {version!r}")
+    base = load_scenario(str(head.get("base", "paper_v0")))
+
+    rd = _check_keys(_get(top, "ranges", ""), [*_RANGE_SPEC, *_SCALAR_SPEC], "ranges")
+    ranges = {
+        k: _interval(_get(rd, k, "ranges"), f"ranges.{k}", *b) for k, b in _RANGE_SPEC.items()
+    }
+    for k in ("n_vehicles",):
+        a, b = ranges[k]
+        if a != int(a) or b != int(b):
+            raise DistributionError(f"ranges.{k}", f"must be integers, got [{a:g}, {b:g}]")
+    scalars = {
+        k: _number(_get(rd, k, "ranges"), f"ranges.{k}", *b) for k, b in _SCALAR_SPEC.items()
+    }
+
+    pd = _check_keys(
+        _get(top, "paths", ""), ["kinds", "max_curvature", "climb", *PATH_KINDS], "paths"
+    )
+    kinds = _kinds(_get(pd, "kinds", "paths"), "paths.kinds", tuple(PATH_KINDS))
+    max_curv = _number(_get(pd, "max_curvature", "paths"), "paths.max_curvature", 1e-4, 1.0)
+    climb = _interval(_get(pd, "climb", "paths"), "paths.climb", -0.5, 0.5)
+    families: dict[str, dict[str, tuple[float, float]]] = {}
+    for kind in kinds:
+        spec = _FAMILY_SPEC[kind]
+        fd = _check_keys(pd.get(kind, {}), list(spec), f"paths.{kind}")
+        families[kind] = {
+            k: _interval(_get(fd, k, f"paths.{kind}"), f"paths.{kind}.{k}", *b)
+            for k, b in spec.items()
+        }
+    if "lawnmower" in families and families["lawnmower"]["spacing_m"][0] < 2.0 / max_curv:
+        raise DistributionError(
+            "paths.lawnmower.spacing_m",
+            f"low end must be >= 2/max_curvature = {2.0 / max_curv:g} m (turn radius "
+            f"spacing/2), got {families['lawnmower']['spacing_m'][0]:g}",
+        )
+    if "helix" in families and families["helix"]["radius_m"][0] < 1.0 / max_curv:
+        raise DistributionError(
+            "paths.helix.radius_m",
+            f"low end must be >= 1/max_curvature = {1.0 / max_curv:g} m, "
+            f"got {families['helix']['radius_m'][0]:g}",
+        )
+
+    gd = _check_keys(_get(top, "graph", ""), ["kinds", "extra_edge_prob"], "graph")
+    gkinds = _kinds(_get(gd, "kinds", "graph"), "graph.kinds", GRAPH_KINDS)
+    pe = _number(gd.get("extra_edge_prob", 0.3), "graph.extra_edge_prob", 0.0, 1.0)
+
+    dd = _check_keys(
+        _get(top, "disturbances", ""), ["reference", "p_clean", "p_off"], "disturbances"
+    )
+    reference = load_scenario(str(_get(dd, "reference", "disturbances")))
+    p_clean = _number(_get(dd, "p_clean", "disturbances"), "disturbances.p_clean", 0.0, 1.0)
+    p_off = _number(_get(dd, "p_off", "disturbances"), "disturbances.p_off", 0.0, 1.0)
+
+    return Distribution(
+        name=name,
+        version=int(version),
+        description=str(head.get("description", "")),
+        base=base,
+        reference=reference,
+        ranges=ranges,
+        scalars=scalars,
+        path_kinds=kinds,
+        max_curvature=max_curv,
+        climb=climb,
+        families=families,
+        graph_kinds=gkinds,
+        extra_edge_prob=pe,
+        p_clean=p_clean,
+        p_off=p_off,
+        source=source,
+    )
+
+
+# --------------------------------------------------------------------------------------
+# Drawing
+# --------------------------------------------------------------------------------------
+
+
+def make_adjacency(kind: str, n: int, rng: np.random.Generator, extra_edge_prob: float = 0.3):
+    """n×n 0/1 adjacency of graph family ``kind`` (``A[i][j] = 1``: i receives γ_j).
+
+    ``directed_ring``: i listens to i−1; ``undirected_ring``: to i±1; ``line``: the
+    undirected path 0–1–…–(n−1); ``complete``: to everybody; ``random_strongly_connected``:
+    a directed ring through a random permutation plus each other directed edge with
+    probability ``extra_edge_prob``.  All are strongly connected."""
+    A = np.zeros((n, n))
+    if kind == "directed_ring":
+        for i in range(n):
+            A[i, (i - 1) % n] = 1.0
+    elif kind == "undirected_ring":
+        for i in range(n):
+            A[i, (i - 1) % n] = A[i, (i + 1) % n] = 1.0
+    elif kind == "line":
+        for i in range(n - 1):
+            A[i, i + 1] = A[i + 1, i] = 1.0
+    elif kind == "complete":
+        A[:] = 1.0
+    elif kind == "random_strongly_connected":
+        perm = rng.permutation(n)
+        for k in range(n):
+            A[perm[k], perm[(k - 1) % n]] = 1.0
+        extra = rng.random((n, n)) < extra_edge_prob
+        A[extra] = 1.0
+    else:
+        raise DistributionError(
+            "graph.kinds", f"unknown graph kind {kind!r}; allowed: {GRAPH_KINDS}"
+        )
+    np.fill_diagonal(A, 0.0)
+    return A
+
+
+def _u(rng: np.random.Generator, r: tuple[float, float]) -> float:
+    return float(rng.uniform(r[0], r[1])) if r[1] > r[0] else float(r[0])
+
+
+def _max_curvature(spec: dict[str, Any]) -> float:
+    from uuv_marl.paths import make_path
+
+    p = make_path(spec)
+    tau = np.linspace(0.0, p.tau_max, 4001)
+    c1, c2 = p.curvature(tau)
+    return float(max(np.abs(c1).max(), np.abs(c2).max()))
+
+
+def _draw_path(dist: Distribution, rng, kind: str, length: float, origin, psi: float, climb):
+    """One base path spec of family ``kind`` at least ``length`` m long."""
+    fam = dist.families[kind]
+    ox, oy, oz = (float(x) for x in origin)
+    c, s = math.cos(psi), math.sin(psi)
+    if kind == "line":
+        return {
+            "kind": "line",
+            "start": [ox, oy, oz],
+            "direction": [c, s, climb],
+            "length": float(length),
+        }
+    if kind == "polynomial":
+        # p(τ) = origin + τ t̂ + f(τ) n̂ + climb τ ẑ,  f = bend·L·(a2 u² + a3 u³ + a4 u⁴), u = τ/L
+        bend = _u(rng, fam["bend"])
+        a = rng.uniform(-1.0, 1.0, 3)
+        L = float(length)
+        f = [0.0, 0.0, bend * a[0] / L, bend * a[1] / L**2, bend * a[2] / L**3]
+        return {
+            "kind": "polynomial",
+            "tau_max": L,
+            "offset": [ox, oy, oz],
+            "coeffs": [
+                [0.0, c] + [-s * x for x in f[2:]],
+                [0.0, s] + [c * x for x in f[2:]],
+                [0.0, climb, 0.0, 0.0, 0.0],
+            ],
+        }
+    if kind == "helix":
+        R = _u(rng, fam["radius_m"])
+        pitch = _u(rng, fam["pitch_m"])
+        turns = length / (2 * math.pi * math.hypot(R, pitch / (2 * math.pi)))
+        clockwise = bool(rng.random() < 0.5)
+        phase = float(rng.uniform(-math.pi, math.pi))
+        # centre such that the helix starts at origin
+        return {
+            "kind": "helix",
+            "center": [ox - R * math.cos(phase), oy - R * math.sin(phase), oz],
+            "radius": R,
+            "pitch": pitch,
+            "turns": float(turns),
+            "phase": phase,
+            "clockwise": clockwise,
+        }
+    if kind == "lawnmower":
+        leg = _u(rng, fam["leg_length_m"])
+        sp = _u(rng, fam["spacing_m"])
+        n_legs = max(1, int(math.ceil(length / (leg + 0.5 * math.pi * sp))) + 1)
+        return {
+            "kind": "lawnmower",
+            "origin": [ox, oy, oz],
+            "heading": float(psi),
+            "leg_length": leg,
+            "spacing": sp,
+            "n_legs": n_legs,
+            "depth_step": _u(rng, fam["depth_step_m"]),
+        }
+    if kind == "spline":
+        turn = math.radians(_u(rng, fam["turn_deg"]))
+        pts = [np.array([ox, oy, oz])]
+        h = psi
+        total = 0.0
+        while total < length + fam["segment_m"][1] or len(pts) < 4:
+            seg = _u(rng, fam["segment_m"])
+            h += float(rng.uniform(-turn, turn)) if len(pts) > 1 else 0.0
+            step = np.array([math.cos(h), math.sin(h), float(rng.uniform(*dist.climb))]) * seg
+            pts.append(pts[-1] + step)
+            total += seg
+        return {"kind": "spline", "waypoints": [p.tolist() for p in pts], "smoothing": 0.0}
+    raise DistributionError("paths.kinds", f"unknown path kind {kind!r}")  # pragma: no cover
+
+
+def _translated(spec: dict[str, Any], d: np.ndarray) -> dict[str, Any]:
+    out = dict(spec)
+    key = {"line": "start", "polynomial": "offset", "helix": "center", "lawnmower": "origin"}
+    if spec["kind"] in key:
+        k = key[spec["kind"]]
+        out[k] = [float(a + b) for a, b in zip(spec[k], d, strict=True)]
+    else:
+        out["waypoints"] = [
+            [float(a + b) for a, b in zip(p, d, strict=True)] for p in spec["waypoints"]
+        ]
+    return out
+
+
+def _copies(spec: dict[str, Any], n: int, spacing: float, psi: float) -> list[dict[str, Any]]:
+    """n paths: helices interleaved (phases 2πi/n about the same axis), others translated
+    sideways by ``spacing`` (centred)."""
+    if spec["kind"] == "helix":
+        om = -1.0 if spec["clockwise"] else 1.0
+        return [dict(spec, phase=float(spec["phase"] + om * 2 * math.pi * i / n)) for i in range(n)]
+    if spec["kind"] == "lawnmower":
+        spacing = min(spacing, max(4.0, 0.9 * spec["spacing"] / max(n - 1, 1)))
+    side = np.array([-math.sin(psi), math.cos(psi), 0.0])
+    return [_translated(spec, (i - 0.5 * (n - 1)) * spacing * side) for i in range(n)]
+
+
+def _disturbances(dist: Distribution, rng) -> tuple[dict[str, Any], dict[str, float]]:
+    """Disturbance tables of one draw and the drawn levels (0 = off)."""
+    ref = dist.reference.disturbances
+    clean = bool(rng.random() < dist.p_clean)
+    levels: dict[str, float] = {}
+    for key in ("limits", "noise", "current", "mismatch", "comm", "init"):
+        off = clean or bool(rng.random() < dist.p_off)
+        lv = float(rng.uniform(0.0, 1.0))
+        levels[key] = 0.0 if off else lv
+    lim, noi, cur = ref.limits, ref.noise, ref.current
+    lv = levels
+    tables: dict[str, Any] = {
+        "limits": {
+            "enabled": lv["limits"] > 0.0,
+            "T_x": lim.T_x / max(lv["limits"], 1e-3),
+            "M_y": lim.M_y / max(lv["limits"], 1e-3),
+            "M_z": lim.M_z / max(lv["limits"], 1e-3),
+        },
+        "noise": {
+            "enabled": lv["noise"] > 0.0,
+            "pos": noi.pos * lv["noise"],
+            "ang": noi.ang * lv["noise"],
+            "lin": noi.lin * lv["noise"],
+            "rate": noi.rate * lv["noise"],
+        },
+        "current": {
+            "enabled": lv["current"] > 0.0,
+            "speed": cur.speed * lv["current"],
+            "direction": cur.direction,
+            "gm_sigma": cur.gm_sigma * lv["current"],
+            "gm_tau": cur.gm_tau,
+        },
+        "mismatch": {"p": ref.mismatch.p * lv["mismatch"]},
+        "comm": {
+            "dropout": ref.comm.dropout * lv["comm"],
+            "delay": int(round(ref.comm.delay * lv["comm"])),
+        },
+        "init": {
+            "pos": ref.init.pos * lv["init"],
+            "heading_deg": ref.init.heading_deg * lv["init"],
+        },
+    }
+    if not tables["limits"]["enabled"]:
+        tables["limits"].update(T_x=lim.T_x, M_y=lim.M_y, M_z=lim.M_z)
+    return tables, levels
+
+
+def _draw(
+    dist: Distribution, rng: np.random.Generator, seed: int, n_forced: int | None
+) -> Scenario:
+    from uuv_marl.paths import make_path
+
+    R = dist.ranges
+    n_lo, n_hi = (int(x) for x in R["n_vehicles"])
+    n = int(rng.integers(n_lo, n_hi + 1))
+    if n_forced is not None:
+        n = n_forced
+    duration = round(_u(rng, R["duration_s"]), 1)
+    v_D = _u(rng, R["v_D"])
+    length = dist.scalars["length_factor"] * v_D * duration + dist.scalars["length_margin_m"]
+    kind = dist.path_kinds[int(rng.integers(len(dist.path_kinds)))]
+    gkind = dist.graph_kinds[int(rng.integers(len(dist.graph_kinds)))]
+    spacing = _u(rng, R["vehicle_spacing_m"])
+    d_max = _u(rng, R["start_offset_m"])
+    h_max = math.radians(_u(rng, R["heading_offset_deg"]))
+    origin = (
+        float(rng.uniform(-100.0, 100.0)),
+        float(rng.uniform(-100.0, 100.0)),
+        _u(rng, R["start_depth_m"]),
+    )
+    psi = float(rng.uniform(-math.pi, math.pi))
+    climb = _u(rng, dist.climb)
+    for _ in range(_MAX_REDRAWS):
+        spec = _draw_path(dist, rng, kind, length, origin, psi, climb)
+        if _max_curvature(spec) <= dist.max_curvature * (1.0 + 1e-9):
+            break
+    else:  # pragma: no cover - the bundled ranges redraw a few times at most
+        raise DistributionError(
+            "paths.max_curvature",
+            f"no {kind} path within curvature {dist.max_curvature:g} after {_MAX_REDRAWS} draws "
+            f"(seed {seed}); widen the family's ranges",
+        )
+    paths = _copies(spec, n, spacing, psi)
+    A = make_adjacency(gkind, n, rng, dist.extra_edge_prob)
+    K = [_u(rng, R["K"]) for _ in range(n)]
+    vehicles = []
+    for i, ps in enumerate(paths):
+        p = make_path(ps, field=f"vehicles[{i}].path")
+        p0 = p.point(0.0)
+        psi_f, _ = p.angles(0.0)
+        # offset: direction uniform on the sphere, vertical part clipped, distance U[0, d_max]
+        v = rng.normal(size=3)
+        v /= max(np.linalg.norm(v), 1e-12)
+        dist_i = float(rng.uniform(0.0, d_max))
+        off = v * dist_i
+        off[2] = float(
+            np.clip(off[2], -dist.scalars["max_depth_offset_m"], dist.scalars["max_depth_offset_m"])
+        )
+        heading = float(psi_f) + float(rng.uniform(-h_max, h_max))
+        heading = (heading + math.pi) % (2 * math.pi) - math.pi
+        u0 = _u(rng, R["initial_speed"])
+        vehicles.append(
+            {
+                "eta0": [*(float(x) for x in p0 + off), 0.0, heading],
+                "nu0": [u0, 0.0, 0.0, 0.0, 0.0],
+                "s0": 0.0,
+                "path_scale": 1.0,
+                "path": ps,
+            }
+        )
+    tables, levels = _disturbances(dist, rng)
+    base = scenario_to_dict(dist.base)
+    active = ", ".join(f"{k} {v:.2f}" for k, v in levels.items() if v > 0) or "none"
+    data = {
+        "name": f"{dist.name}_s{seed}",
+        "version": dist.version,
+        "description": (
+            f"Draw {seed} of distribution {dist.name}: {n} UUVs on {kind} paths, {gkind} graph, "
+            f"{duration:g} s, v_D {v_D:.2f} m/s, starts up to {d_max:.1f} m / "
+            f"{math.degrees(h_max):.0f} deg off; disturbance levels: {active}."
+        ),
+        "sim": {"dt": dist.base.dt, "duration": duration, "params": dist.base.params},
+        "controller": base["controller"],
+        "coordination": {"v_D": v_D, "K": K, "adjacency": A.tolist()},
+        "disturbances": tables,
+        "reward": base["reward"],
+        "episode": base["episode"],
+        "vehicles": vehicles,
+    }
+    try:
+        sc = scenario_from_dict(data)
+    except ScenarioError as exc:  # pragma: no cover - a generator bug, not user input
+        raise DistributionError(exc.field, f"draw {seed} of {dist.name} is invalid: {exc}") from exc
+    return sc
+
+
+# --------------------------------------------------------------------------------------
+# CLI
+# --------------------------------------------------------------------------------------
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "generate",
+        help="draw a scenario from a distribution and write it as a scenario TOML file",
+        description=(
+            "Draw scenario SEED from a scenario distribution (a bundled name such as mixed_v0 "
+            "or a .toml file with a [distribution] table) and write it as a normal scenario "
+            "file (loadable with --scenario FILE). The same seed always gives the same "
+            "scenario. Seed ranges: "
+            + ", ".join(f"{k} {a}…{b}" for k, (a, b) in SEED_RANGES.items())
+            + "."
+        ),
+        epilog=(
+            "examples:\n"
+            "  uuv-marl generate --distribution mixed_v0 --seed 123 --out s123.toml\n"
+            "  uuv-marl generate --distribution mixed_v0 --seed 900000 --n-vehicles 4\n"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--distribution", default="mixed_v0", metavar="NAME|FILE",
+                   help="distribution name or file (default: mixed_v0)")  # fmt: skip
+    p.add_argument("--seed", type=int, required=True, help="draw index, an integer >= 0")
+    p.add_argument("--n-vehicles", type=int, default=None, metavar="N",
+                   help="force the number of vehicles (within the distribution's range)")  # fmt: skip
+    p.add_argument("--out", default=None, metavar="FILE", help="output .toml (default: stdout)")
+    p.set_defaults(handler=_run)
+    return p
+
+
+def _run(args: argparse.Namespace) -> int:
+    from uuv_marl.scenario import dump_scenario, toml_dumps
+
+    dist = load_distribution(args.distribution)
+    sc = dist.sample(args.seed, n_vehicles=args.n_vehicles)
+    if args.out is None:
+        sys.stdout.write(toml_dumps(scenario_to_dict(sc)))
+        return 0
+    d = os.path.dirname(os.path.abspath(args.out))
+    os.makedirs(d, exist_ok=True)
+    dump_scenario(sc, args.out)
+    print(f"wrote {args.out}: {sc.description}")
+    return 0
