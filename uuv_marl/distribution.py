@@ -56,6 +56,8 @@ __all__ = [
     "check_seeds",
     "seed_range",
     "make_adjacency",
+    "is_clean",
+    "is_deterministic",
     "add_parser",
 ]
 
@@ -97,6 +99,34 @@ def check_seeds(seeds: Iterable[int], purpose: str) -> list[int]:
             + (f" and {len(bad) - 1} more" if len(bad) > 1 else "")
         )
     return out
+
+
+def is_deterministic(sc: Scenario) -> bool:
+    """True if every episode of ``sc`` is identical whatever its seed: no sensor noise, no
+    random current (an enabled current with a drawn direction or a Gauss-Markov part), no
+    model mismatch, no comm dropout and no initial-state perturbation.  (Actuator limits and
+    a fixed comm delay are deterministic.)"""
+    d = sc.disturbances
+    random_current = d.current.enabled and (d.current.direction is None or d.current.gm_sigma > 0)
+    return not (
+        d.noise.enabled
+        or random_current
+        or d.mismatch.p > 0
+        or d.comm.dropout > 0
+        or d.init.pos > 0
+        or d.init.heading_deg > 0
+    )
+
+
+def is_clean(sc: Scenario) -> bool:
+    """True if ``sc`` has no disturbance at all (deterministic, no limits, no comm delay)."""
+    d = sc.disturbances
+    return (
+        is_deterministic(sc)
+        and not d.limits.enabled
+        and not (d.current.enabled and d.current.speed > 0)
+        and d.comm.delay == 0
+    )
 
 
 # --------------------------------------------------------------------------------------

@@ -1,5 +1,8 @@
 """``uuv-marl evaluate``: the analytic law, its tuned variant and RL agents on the same seeds.
 
+The episode runner and the metric definitions live in :mod:`uuv_marl.rl.episodes`
+(re-exported here).  The text below is that module's.
+
 Episodes run as one batch (B = number of seeds).  Episode ``k`` is *seeded* by
 ``seeds[k]``: its initial state perturbation, model mismatch and current direction are
 drawn from ``np.random.default_rng(seeds[k])``; the per-step noise (sensor noise,
@@ -27,10 +30,20 @@ import json
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+
+from uuv_marl.rl.episodes import (  # noqa: F401  (re-exported)
+    METRIC_KEYS,
+    SAT_TOL,
+    SS_KEYS,
+    SS_T0,
+    STEP_SALT,
+    PolicyFn,
+    analytic_cost,
+    run_episodes,
+)
 
 __all__ = [
     "run_episodes",
@@ -40,132 +53,6 @@ __all__ = [
     "add_parser",
     "METRIC_KEYS",
 ]
-
-STEP_SALT = 0x5EED
-SAT_TOL = 1e-3
-METRIC_KEYS = (
-    "mean_cost",
-    "std_cost",
-    "rms_cross_track_m",
-    "rms_vertical_m",
-    "rms_spacing_m",
-    "energy_J",
-    "saturation_frac",
-    "failure_rate",
-)
-
-PolicyFn = Callable[[np.ndarray], np.ndarray]
-
-
-def run_episodes(
-    scenario,
-    seeds: Sequence[int],
-    policy: PolicyFn | None = None,
-    mode: str = "residual",
-    alpha: float = 1.0,
-    gains: np.ndarray | None = None,
-    overrides: dict | None = None,
-    traces: bool = False,
-) -> dict[str, Any]:
-    """Run one episode per seed, as one batch; return the metrics dict (module doc).
-
-    ``policy(obs (B·N, 29) float32) -> actions (B·N, 3)``; None = zero residual (the
-    analytic law, with ``gains`` if given).  With ``traces`` the result also holds
-    ``trace_t``, ``trace_cross_track`` and ``trace_vertical`` (mean |y1|, |z1| over live
-    episodes and vehicles at each step).
-    """
-    from uuv_marl.envs.batch import BatchEnv
-
-    seeds = [int(s) for s in seeds]
-    B = len(seeds)
-    if B == 0:
-        raise ValueError("run_episodes: no seeds")
-    env = BatchEnv(
-        scenario,
-        batch_size=B,
-        mode=mode if policy is not None else "reference",
-        alpha=alpha,
-        gains=gains,
-        **(overrides or {}),
-    )
-    N, T = env.N, env.n_steps
-    for b, s in enumerate(seeds):
-        env.reset(np.random.default_rng(s), envs=[b])
-    step_rng = np.random.default_rng([*seeds, STEP_SALT])
-    alive = np.ones(B, dtype=bool)
-    failed = np.zeros(B, dtype=bool)
-    cost = np.zeros(B)
-    n = np.zeros(B)
-    sq_y = np.zeros(B)
-    sq_z = np.zeros(B)
-    sq_sp = np.zeros(B)
-    energy = np.zeros(B)
-    sat = np.zeros(B)
-    causes: list[str] = [""] * B
-    # saturated: a component within 0.1 % of its limit (the reward module's exact-limit flag
-    # flips on sub-newton residuals when τ_ref itself sits on the limit)
-    sat_lim = (1.0 - SAT_TOL) * env.sim.tau_lim
-    tr_y = np.full(T, np.nan) if traces else None
-    tr_z = np.full(T, np.nan) if traces else None
-    for t in range(T):
-        if policy is None:
-            act = None
-        else:
-            obs = env.obs.reshape(B * N, -1).astype(np.float32)
-            act = np.asarray(policy(obs), dtype=np.float64).reshape(B, N, 3)
-        _, reward, term, trunc, _ = env.step(step_rng, act)
-        a = alive
-        cost[a] -= reward[a].mean(axis=1)
-        y1 = env.extra[:, :, 3]
-        z1 = env.extra[:, :, 4]
-        sq_y[a] += (y1[a] ** 2).mean(axis=1)
-        sq_z[a] += (z1[a] ** 2).mean(axis=1)
-        g = env.sim.gamma
-        sp = g.max(axis=1) - g.min(axis=1)
-        sq_sp[a] += sp[a] ** 2
-        energy[a] += env.extra[a, :, 0].mean(axis=1)
-        satd = (np.abs(env.sim.tau) >= sat_lim).any(axis=2)
-        sat[a] += satd[a].mean(axis=1)
-        n[a] += 1
-        if traces:
-            tr_y[t] = np.abs(y1[a]).mean()
-            tr_z[t] = np.abs(z1[a]).mean()
-        newly = a & term
-        for b in np.flatnonzero(newly):
-            causes[b] = ",".join(sorted({c for c in env.failure_names(b) if c}))
-        failed |= newly
-        alive = a & ~(term | trunc)
-        if not alive.any():
-            break
-    n = np.maximum(n, 1)
-    rms_y = np.sqrt(sq_y / n)
-    rms_z = np.sqrt(sq_z / n)
-    out: dict[str, Any] = {
-        "mean_cost": float(cost.mean()),
-        "std_cost": float(cost.std()),
-        "rms_cross_track_m": float(rms_y.mean()),
-        "rms_vertical_m": float(rms_z.mean()),
-        "rms_spacing_m": float(np.sqrt(sq_sp / n).mean()),
-        "energy_J": float(energy.mean()),
-        "saturation_frac": float((sat / n).mean()),
-        "failure_rate": float(failed.mean()),
-        "costs": cost.tolist(),
-        "rms_cross_track_per_seed": rms_y.tolist(),
-        "rms_vertical_per_seed": rms_z.tolist(),
-        "failed": failed.tolist(),
-        "failure_causes": causes,
-        "steps": n.astype(int).tolist(),
-    }
-    if traces:
-        out["trace_t"] = (np.arange(1, T + 1) * env.scenario.dt).tolist()
-        out["trace_cross_track"] = tr_y.tolist()
-        out["trace_vertical"] = tr_z.tolist()
-    return out
-
-
-def analytic_cost(scenario, seeds, gains=None, overrides=None) -> dict[str, Any]:
-    """Metrics of the analytic law (paper gains, or ``gains``) on ``seeds``."""
-    return run_episodes(scenario, seeds, None, gains=gains, overrides=overrides)
 
 
 # ---------------------------------------------------------------------------------------

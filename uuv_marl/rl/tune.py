@@ -1,26 +1,43 @@
-"""``uuv-marl tune``: search the analytic law's guidance and coordination gains.
+"""``uuv-marl tune``: search the analytic law's guidance and coordination gains with Optuna.
 
 Searched: ``k1, k2, eps1, eps2`` (LOS guidance, eqs. (4)-(5)), ``k3, k4`` (heading / pitch
 kinematic gains) and a common scale of the coordination gains ``K`` (eq. (40)).  The LOS
-condition k² ≤ 4ε (DESIGN.md §4) holds by construction: ε is drawn log-uniformly, then
-k = u·2√ε with u ∈ [0.15, 1].
+condition k² ≤ 4ε (DESIGN.md §4) holds by construction: ε = ε_paper·f with f log-uniform
+in [0.2, 25], then k = u·2√ε with u ∈ [0.15, 1]; k3, k4 are scaled by [0.3, 4], K by
+[0.2, 3] (log-uniform).
 
-Search: random search with one halving round.  Every candidate (the paper gains are
-candidate 0) runs ``--episodes`` E training episodes as one batch on seeds
-``seed0 … seed0+E−1``; the best quarter is re-run on E further seeds and ranked by the mean
-over all 2E.  Training seeds must stay disjoint from the ``evaluate`` seeds (1000…) and the
-EvalCallback seeds (10 000…); the command refuses overlaps with 1000…1999 and 10 000….
+Search: Optuna's TPE sampler with a median pruner.  A trial's cost is evaluated on a fixed
+list of *units*, and the running mean is reported after each unit so the pruner can stop a
+bad trial early:
 
-Output JSON (named variant ``analytic_tuned``)::
+- ``--scenario S``: ``--batches`` M batches of ``--episodes`` E episodes on seeds
+  ``seed0 … seed0+M·E−1``;
+- ``--distribution D``: ``--scenarios`` K draws ``D.sample(s)`` with scenario seeds from the
+  ``tune`` range (``uuv_marl.distribution.SEED_RANGES``), E episodes each on seeds
+  ``seed0 … seed0+E−1`` (1 episode for deterministic draws).
+
+The objective is the mean over units of (cost with the trial's gains) / (cost with the
+paper gains), so that every scenario counts alike; the paper gains are trial 0 (objective
+1 by definition).  The study lives in ``--storage`` (an SQLite file next to the output by
+default), so running the same command again resumes it and adds ``--budget`` more trials.
+A fixed ``--search-seed`` makes a fresh search deterministic (the sampler is seeded with
+``search_seed + number of finished trials``, so a resumed search is deterministic too).
+Episode seeds must stay disjoint from the ``evaluate`` seeds (1000…1999) and the
+EvalCallback seeds (10 000…19 999); the command refuses overlaps.
+
+Output JSON (named variant ``analytic_tuned``, read by :func:`gains_from_json`)::
 
     {"name": "analytic_tuned", "scenario": ..., "gains": {"k1": ..., ..., "K_scale": ...},
      "cost": ..., "paper_cost": ..., "improvement": ..., "seeds": [...], ...}
+
+``cost`` / ``paper_cost`` are the mean over units of the mean episode cost.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -28,10 +45,31 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["gains_from_json", "apply_gains", "sample_gains", "add_parser", "GAIN_NAMES"]
+__all__ = [
+    "gains_from_json",
+    "apply_gains",
+    "sample_gains",
+    "gains_from_params",
+    "paper_gains",
+    "tune",
+    "make_units",
+    "add_parser",
+    "GAIN_NAMES",
+]
 
 GAIN_NAMES = ("k1", "k2", "eps1", "eps2", "k3", "k4", "K_scale")
 RESERVED = ((1000, 2000), (10_000, 20_000))
+
+
+class StudyMismatchError(ValueError):
+    """The stored study was run on other units (scenarios / seeds)."""
+
+
+# search space (factors relative to the paper gains)
+EPS_RANGE = (0.2, 25.0)
+FRAC_RANGE = (0.15, 1.0)
+KIN_RANGE = (0.3, 4.0)
+KSCALE_RANGE = (0.2, 3.0)
 
 
 def paper_gains(scenario) -> dict[str, float]:
@@ -70,80 +108,223 @@ def gains_from_json(scenario, data: dict) -> np.ndarray:
 
 
 def sample_gains(rng: np.random.Generator, base: dict[str, float]) -> dict[str, float]:
-    """A random candidate around ``base`` satisfying k² ≤ 4ε."""
+    """A random candidate around ``base`` satisfying k² ≤ 4ε (same space as the search)."""
 
     def logu(lo, hi):
         return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
 
+    p: dict[str, float] = {}
+    for k, e in (("k1", "eps1"), ("k2", "eps2")):
+        p[f"{e}_factor"] = logu(*EPS_RANGE)
+        p[f"{k}_frac"] = float(rng.uniform(*FRAC_RANGE))
+    p["k3_factor"] = logu(*KIN_RANGE)
+    p["k4_factor"] = logu(*KIN_RANGE)
+    p["K_scale"] = logu(*KSCALE_RANGE)
+    return gains_from_params(p, base)
+
+
+def gains_from_params(p: dict[str, float], base: dict[str, float]) -> dict[str, float]:
+    """Search parameters (factors, fractions) → gains: ε = ε₀·f, k = u·2√ε, k3/k4 scaled."""
     g: dict[str, float] = {}
     for k, e in (("k1", "eps1"), ("k2", "eps2")):
-        eps = base[e] * logu(0.2, 25.0)
-        g[e] = eps
-        g[k] = float(rng.uniform(0.15, 1.0) * 2.0 * np.sqrt(eps))
-    g["k3"] = base["k3"] * logu(0.3, 4.0)
-    g["k4"] = base["k4"] * logu(0.3, 4.0)
-    g["K_scale"] = logu(0.2, 3.0)
+        eps = base[e] * p[f"{e}_factor"]
+        g[e] = float(eps)
+        g[k] = float(p[f"{k}_frac"] * 2.0 * math.sqrt(eps))
+    g["k3"] = float(base["k3"] * p["k3_factor"])
+    g["k4"] = float(base["k4"] * p["k4_factor"])
+    g["K_scale"] = float(p["K_scale"])
     return g
 
 
-def tune(
-    scenario,
-    budget: int = 32,
+def _params_of(g: dict[str, float], base: dict[str, float]) -> dict[str, float]:
+    """Inverse of :func:`gains_from_params` (used to enqueue the paper gains)."""
+    p: dict[str, float] = {}
+    for k, e in (("k1", "eps1"), ("k2", "eps2")):
+        p[f"{e}_factor"] = g[e] / base[e]
+        p[f"{k}_frac"] = g[k] / (2.0 * math.sqrt(g[e]))
+    p["k3_factor"] = g["k3"] / base["k3"]
+    p["k4_factor"] = g["k4"] / base["k4"]
+    p["K_scale"] = g["K_scale"]
+    return p
+
+
+def _suggest(trial, base: dict[str, float]) -> dict[str, float]:
+    p = {}
+    for k, e in (("k1", "eps1"), ("k2", "eps2")):
+        p[f"{e}_factor"] = trial.suggest_float(f"{e}_factor", *EPS_RANGE, log=True)
+        p[f"{k}_frac"] = trial.suggest_float(f"{k}_frac", *FRAC_RANGE)
+    p["k3_factor"] = trial.suggest_float("k3_factor", *KIN_RANGE, log=True)
+    p["k4_factor"] = trial.suggest_float("k4_factor", *KIN_RANGE, log=True)
+    p["K_scale"] = trial.suggest_float("K_scale", *KSCALE_RANGE, log=True)
+    return gains_from_params(p, base)
+
+
+def make_units(
+    scenario=None,
+    distribution=None,
+    *,
+    episodes: int = 4,
+    batches: int = 4,
+    n_scenarios: int = 32,
     seed0: int = 0,
-    episodes: int = 8,
+    scenario_seed0: int | None = None,
+    duration: float | None = None,
+) -> list[tuple[Any, list[int]]]:
+    """The (scenario, episode seeds) units of a search (module doc)."""
+    from uuv_marl.distribution import check_seeds, is_deterministic, seed_range
+
+    if (scenario is None) == (distribution is None):
+        raise ValueError("give exactly one of scenario or distribution")
+    if scenario is not None:
+        sc = scenario
+        if duration is not None:
+            sc = sc.replace(**{"sim.duration": float(duration)})
+        return [
+            (sc, list(range(seed0 + b * episodes, seed0 + (b + 1) * episodes)))
+            for b in range(batches)
+        ]
+    s0 = seed_range("tune").start if scenario_seed0 is None else int(scenario_seed0)
+    sseeds = check_seeds(range(s0, s0 + n_scenarios), "tune")
+    units = []
+    for s in sseeds:
+        sc = distribution.sample(s)
+        if duration is not None:
+            sc = sc.replace(**{"sim.duration": float(duration)})
+        n_ep = 1 if is_deterministic(sc) else episodes
+        units.append((sc, list(range(seed0, seed0 + n_ep))))
+    return units
+
+
+def _run_unit(sc, seeds, g: dict[str, float]) -> dict[str, Any]:
+    from uuv_marl.rl.episodes import run_episodes
+
+    return run_episodes(sc, seeds, None, gains=apply_gains(sc, g))
+
+
+def tune(
+    units: list[tuple[Any, list[int]]],
+    budget: int = 32,
+    *,
+    storage: str | None = None,
+    study_name: str = "tune",
     search_seed: int = 0,
+    timeout: float | None = None,
     progress: bool = True,
+    label: str | None = None,
 ) -> dict[str, Any]:
-    """Random search + one halving round; returns the output dict (module doc)."""
+    """Run (or resume) the Optuna search over ``units``; return the output dict (module doc).
+
+    ``budget`` trials are added to the study (the paper gains are enqueued as the first
+    trial of a new study).  ``storage`` is an Optuna storage URL (``sqlite:///file.db``) or
+    None for an in-memory study."""
+    import optuna
     from tqdm.auto import tqdm
 
-    from uuv_marl.rl.evaluate import run_episodes
-
-    rng = np.random.default_rng(search_seed)
-    base = paper_gains(scenario)
-    cands = [base] + [sample_gains(rng, base) for _ in range(max(budget - 1, 0))]
-    seeds1 = list(range(seed0, seed0 + episodes))
-    seeds2 = list(range(seed0 + episodes, seed0 + 2 * episodes))
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    if not units:
+        raise ValueError("tune: no units")
+    base = paper_gains(units[0][0])
     t0 = time.time()
-    res1 = []
-    bar = tqdm(cands, desc="tune", disable=not progress)
-    best = np.inf
-    for g in bar:
-        m = run_episodes(scenario, seeds1, None, gains=apply_gains(scenario, g))
-        res1.append(m)
-        best = min(best, m["mean_cost"])
-        bar.set_postfix(best=f"{best:.4g}", paper=f"{res1[0]['mean_cost']:.4g}")
-    order = np.argsort([m["mean_cost"] for m in res1])
-    top = [int(i) for i in order[: max(2, len(cands) // 4)]]
-    if 0 not in top:
-        top.append(0)
-    final = {}
-    for i in tqdm(top, desc="tune: halving", disable=not progress):
-        m2 = run_episodes(scenario, seeds2, None, gains=apply_gains(scenario, cands[i]))
-        final[i] = 0.5 * (res1[i]["mean_cost"] + m2["mean_cost"]), res1[i], m2
-    best_i = min(final, key=lambda i: final[i][0])
-    cost, m1, m2 = final[best_i]
-    paper_cost = final[0][0]
+    paper = [_run_unit(sc, seeds, base) for sc, seeds in units]
+    paper_costs = np.array([m["mean_cost"] for m in paper])
+
+    existing = None
+    if storage is not None:
+        try:
+            existing = optuna.load_study(study_name=study_name, storage=storage)
+        except KeyError:
+            existing = None
+    n_done = 0 if existing is None else len(existing.trials)
+    sampler = optuna.samplers.TPESampler(seed=int(search_seed) + n_done, n_startup_trials=8)
+    pruner = optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=max(1, len(units) // 4))
+    study = optuna.create_study(
+        study_name=study_name,
+        storage=storage,
+        sampler=sampler,
+        pruner=pruner,
+        direction="minimize",
+        load_if_exists=True,
+    )
+    if n_done == 0:
+        study.set_user_attr("units", [[sc.name, seeds] for sc, seeds in units])
+        study.enqueue_trial(_params_of(base, base))
+    elif study.user_attrs.get("units") != [[sc.name, seeds] for sc, seeds in units]:
+        raise StudyMismatchError(
+            f"storage {storage}: study {study_name!r} was run on other scenarios/seeds; "
+            "use another --storage or --study-name"
+        )
+
+    bar = tqdm(total=budget, desc="tune", disable=not progress)
+
+    def objective(trial) -> float:
+        g = _suggest(trial, base)
+        ratios, costs, fails = [], [], []
+        for j, (sc, seeds) in enumerate(units):
+            m = _run_unit(sc, seeds, g)
+            costs.append(m["mean_cost"])
+            fails.append(m["failure_rate"])
+            ratios.append(m["mean_cost"] / paper_costs[j] if paper_costs[j] > 0 else 1.0)
+            trial.report(float(np.mean(ratios)), j)
+            if trial.should_prune():
+                raise optuna.TrialPruned()
+        trial.set_user_attr("costs", costs)
+        trial.set_user_attr("failure_rates", fails)
+        return float(np.mean(ratios))
+
+    def cb(study, trial) -> None:
+        bar.update(1)
+        try:
+            bar.set_postfix(best=f"{study.best_value:.4g}", state=trial.state.name.lower())
+        except ValueError:
+            pass
+
+    study.optimize(objective, n_trials=budget, timeout=timeout, callbacks=[cb])
+    bar.close()
+
+    best = study.best_trial
+    g = gains_from_params(best.params, base)
+    costs = np.array(best.user_attrs["costs"])
+    states = [t.state.name for t in study.trials]
     return {
         "name": "analytic_tuned",
-        "scenario": scenario.name,
-        "gains": {k: float(cands[best_i][k]) for k in GAIN_NAMES},
+        "scenario": label or units[0][0].name,
+        "gains": {k: float(g[k]) for k in GAIN_NAMES},
         "paper_gains": {k: float(base[k]) for k in GAIN_NAMES},
-        "cost": float(cost),
-        "paper_cost": float(paper_cost),
-        "improvement": float(1.0 - cost / paper_cost) if paper_cost else None,
-        "failure_rate": 0.5 * (m1["failure_rate"] + m2["failure_rate"]),
-        "paper_failure_rate": 0.5 * (final[0][1]["failure_rate"] + final[0][2]["failure_rate"]),
-        "seeds": seeds1 + seeds2,
-        "budget": len(cands),
-        "episodes_per_candidate": episodes,
-        "search": "random search (log-uniform around the paper gains, k = u*2*sqrt(eps)) "
-        "+ one halving round on E more seeds",
+        "cost": float(costs.mean()),
+        "paper_cost": float(paper_costs.mean()),
+        "improvement": float(1.0 - costs.mean() / paper_costs.mean())
+        if paper_costs.mean()
+        else None,
+        "cost_ratio": float(best.value),
+        "objective": "mean over units of cost(gains) / cost(paper gains)",
+        "failure_rate": float(np.mean(best.user_attrs["failure_rates"])),
+        "paper_failure_rate": float(np.mean([m["failure_rate"] for m in paper])),
+        "seeds": sorted({s for _, seeds in units for s in seeds}),
+        "units": [{"scenario": sc.name, "seeds": seeds} for sc, seeds in units],
+        "unit_costs": costs.tolist(),
+        "unit_paper_costs": paper_costs.tolist(),
+        "budget": len(study.trials),
+        "trials_this_run": budget,
+        "n_pruned": states.count("PRUNED"),
+        "n_complete": states.count("COMPLETE"),
+        "search": "optuna TPESampler(n_startup_trials=8) + MedianPruner(n_startup_trials=5, "
+        "n_warmup_steps=units//4), running mean cost ratio reported after each unit; "
+        "paper gains enqueued as trial 0",
         "search_seed": search_seed,
+        "study_name": study_name,
+        "storage": storage,
+        "optuna_version": optuna.__version__,
         "wall_time_s": time.time() - t0,
         "candidates": [
-            {"gains": {k: float(c[k]) for k in GAIN_NAMES}, "cost": float(m["mean_cost"])}
-            for c, m in zip(cands, res1, strict=True)
+            {
+                "number": t.number,
+                "state": t.state.name.lower(),
+                "value": t.value,
+                "units_run": len(t.intermediate_values),
+                "gains": {k: float(v) for k, v in gains_from_params(t.params, base).items()},
+            }
+            for t in study.trials
+            if t.params
         ],
     }
 
@@ -151,49 +332,123 @@ def tune(
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "tune",
-        help="search the analytic law's guidance/coordination gains on training seeds",
-        description=__doc__.split("\n\n")[0],
+        help="search the analytic law's guidance/coordination gains on training seeds (Optuna)",
+        description=__doc__.split("\n\n")[0]
+        + " TPE sampler + median pruner; the study is stored (SQLite) and resumes.",
         epilog=(
-            "example:\n  uuv-marl tune --scenario paper_disturbed_v0 --budget 40 --episodes 8 "
+            "examples:\n"
+            "  uuv-marl tune --scenario paper_disturbed_v0 --budget 40 --episodes 4 "
             "--out agents/tuned/paper_disturbed_v0.json\n"
+            "  uuv-marl tune --distribution mixed_v0 --budget 60 --scenarios 32 --episodes 4 "
+            "--out agents/tuned/mixed_v0.json\n"
+            "  (run the same command again to resume the study and add --budget trials)\n"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--scenario", default="paper_disturbed_v0", metavar="NAME")
-    p.add_argument("--budget", type=int, default=32, help="number of candidates")
-    p.add_argument("--seed0", type=int, default=0, help="first training seed")
-    p.add_argument("--episodes", type=int, default=8, help="episodes per candidate")
-    p.add_argument("--search-seed", type=int, default=0)
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--scenario", default=None, metavar="NAME",
+                     help="tune on one scenario (default: paper_disturbed_v0)")  # fmt: skip
+    src.add_argument("--distribution", default=None, metavar="NAME",
+                     help="tune on draws of a scenario distribution (tune seed range)")  # fmt: skip
+    p.add_argument("--budget", type=int, default=32, help="trials to add to the study")
+    p.add_argument("--episodes", type=int, default=4, help="episodes per batch / per draw")
+    p.add_argument("--batches", type=int, default=4,
+                   help="--scenario: batches of --episodes (pruning points)")  # fmt: skip
+    p.add_argument("--scenarios", type=int, default=32,
+                   help="--distribution: number of draws")  # fmt: skip
+    p.add_argument("--scenario-seed0", type=int, default=None,
+                   help="--distribution: first draw seed (default: start of the tune range)")  # fmt: skip
+    p.add_argument("--seed0", type=int, default=0, help="first episode seed")
+    p.add_argument("--search-seed", type=int, default=0, help="sampler seed")
+    p.add_argument("--storage", default=None, metavar="URL|FILE",
+                   help="Optuna storage: sqlite:///f.db, a .db file, or 'none' for in-memory "
+                   "(default: <out without .json>.optuna.db)")  # fmt: skip
+    p.add_argument("--study-name", default=None, help="default: the scenario/distribution name")
+    p.add_argument("--timeout", type=float, default=None, help="stop adding trials after S s")
     p.add_argument("--duration", type=float, default=None, help="override duration, s")
-    p.add_argument("--out", default=None, metavar="FILE")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="output JSON (default agents/tuned/<name>.json)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(handler=_run)
     return p
+
+
+def _storage_url(arg: str | None, out: str) -> str | None:
+    if arg is not None and arg.lower() == "none":
+        return None
+    if arg is None:
+        arg = os.path.splitext(out)[0] + ".optuna.db"
+    if "://" in arg:
+        return arg
+    return "sqlite:///" + os.path.abspath(arg)
 
 
 def _run(args: argparse.Namespace) -> int:
     from uuv_marl.cli import CLIError
     from uuv_marl.scenario import load_scenario
 
-    if args.budget < 1 or args.episodes < 1:
-        raise CLIError("--budget and --episodes must be >= 1")
-    lo, hi = args.seed0, args.seed0 + 2 * args.episodes
+    for name in ("budget", "episodes", "batches", "scenarios"):
+        if getattr(args, name) < 1:
+            raise CLIError(f"--{name} must be >= 1, got {getattr(args, name)}")
+    if args.duration is not None and not args.duration > 0:
+        raise CLIError(f"--duration must be > 0, got {args.duration:g}")
+    n_ep = args.episodes * (args.batches if args.distribution is None else 1)
+    lo, hi = args.seed0, args.seed0 + n_ep
     for a, b in RESERVED:
         if lo < b and hi > a:
             raise CLIError(f"training seeds {lo}…{hi - 1} overlap the held-out seeds {a}…{b - 1}")
-    sc = load_scenario(args.scenario)
-    if args.duration is not None:
-        sc = sc.replace(**{"sim.duration": float(args.duration)})
-    res = tune(sc, args.budget, args.seed0, args.episodes, args.search_seed, not args.no_progress)
-    out = args.out or os.path.join("agents", "tuned", f"{sc.name}.json")
+    if args.distribution is not None:
+        from uuv_marl.distribution import load_distribution
+
+        dist = load_distribution(args.distribution)
+        label = dist.name
+        try:
+            units = make_units(
+                distribution=dist,
+                episodes=args.episodes,
+                n_scenarios=args.scenarios,
+                seed0=args.seed0,
+                scenario_seed0=args.scenario_seed0,
+                duration=args.duration,
+            )
+        except ValueError as exc:
+            raise CLIError(f"--scenario-seed0: {exc}") from exc
+    else:
+        sc = load_scenario(args.scenario or "paper_disturbed_v0")
+        label = sc.name
+        units = make_units(
+            scenario=sc,
+            episodes=args.episodes,
+            batches=args.batches,
+            seed0=args.seed0,
+            duration=args.duration,
+        )
+    out = args.out or os.path.join("agents", "tuned", f"{label}.json")
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    storage = _storage_url(args.storage, out)
+    try:
+        res = tune(
+            units,
+            args.budget,
+            storage=storage,
+            study_name=args.study_name or label,
+            search_seed=args.search_seed,
+            timeout=args.timeout,
+            progress=not args.no_progress,
+            label=label,
+        )
+    except StudyMismatchError as exc:
+        raise CLIError(str(exc)) from exc
+    if args.distribution is not None:
+        res["distribution"] = label
     with open(out, "w") as f:
         json.dump(res, f, indent=1)
     g = ", ".join(f"{k}={v:.3g}" for k, v in res["gains"].items())
     print(
         f"analytic_tuned: cost {res['cost']:.4g} vs paper gains {res['paper_cost']:.4g} "
-        f"({100 * (res['improvement'] or 0):.1f}% lower), failures {res['failure_rate']:.2f} vs "
-        f"{res['paper_failure_rate']:.2f}; {g}",
+        f"({100 * (res['improvement'] or 0):.1f}% lower; mean ratio {res['cost_ratio']:.3f}), "
+        f"failures {res['failure_rate']:.2f} vs {res['paper_failure_rate']:.2f}; "
+        f"{res['budget']} trials ({res['n_pruned']} pruned); {g}",
         file=sys.stderr,
     )
     print(f"wrote {out}")

@@ -1,0 +1,79 @@
+"""Optuna gain tuner: determinism, resume from storage, distribution mode, output format."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("optuna")
+
+from uuv_marl.cli import main  # noqa: E402
+from uuv_marl.distribution import load_distribution  # noqa: E402
+from uuv_marl.rl.evaluate import load_tuned_gains  # noqa: E402
+from uuv_marl.rl.tune import StudyMismatchError, make_units, tune  # noqa: E402
+from uuv_marl.scenario import load_scenario  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def units():
+    sc = load_scenario("paper_disturbed_v0")
+    return make_units(scenario=sc, episodes=2, batches=2, seed0=0, duration=4.0)
+
+
+def test_units_cover_disjoint_seed_batches(units):
+    assert [seeds for _, seeds in units] == [[0, 1], [2, 3]]
+    assert all(sc.duration == 4.0 for sc, _ in units)
+
+
+def test_fixed_seed_is_deterministic_and_paper_gains_come_first(units):
+    a = tune(units, 4, storage=None, search_seed=3, progress=False)
+    b = tune(units, 4, storage=None, search_seed=3, progress=False)
+    assert a["gains"] == b["gains"]
+    assert [c["value"] for c in a["candidates"]] == [c["value"] for c in b["candidates"]]
+    first = a["candidates"][0]
+    assert first["value"] == 1.0  # the paper gains, cost ratio 1 by definition
+    assert first["gains"] == pytest.approx(a["paper_gains"])
+    assert a["cost_ratio"] <= 1.0
+    assert a["budget"] == 4 and len(a["seeds"]) == 4
+    c = tune(units, 4, storage=None, search_seed=4, progress=False)
+    assert [x["gains"] for x in c["candidates"][1:]] != [x["gains"] for x in a["candidates"][1:]]
+
+
+def test_resumes_from_storage(units, tmp_path):
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    first = tune(units, 3, storage=url, study_name="s", search_seed=0, progress=False)
+    assert first["budget"] == 3
+    again = tune(units, 2, storage=url, study_name="s", search_seed=0, progress=False)
+    assert again["budget"] == 5 and again["trials_this_run"] == 2
+    # the first three trials are the stored ones, unchanged
+    assert again["candidates"][:3] == first["candidates"]
+    assert again["cost_ratio"] <= first["cost_ratio"]
+    # resuming is deterministic too: same history + seed -> same new trials
+    url2 = f"sqlite:///{tmp_path / 'study2.db'}"
+    tune(units, 3, storage=url2, study_name="s", search_seed=0, progress=False)
+    again2 = tune(units, 2, storage=url2, study_name="s", search_seed=0, progress=False)
+    assert again2["candidates"] == again["candidates"]
+    with pytest.raises(StudyMismatchError, match="other scenarios"):
+        tune(units[:1], 1, storage=url, study_name="s", progress=False)
+
+
+def test_distribution_cli_writes_gains_that_load(tmp_path, capsys):
+    out = tmp_path / "mixed.json"
+    args = ["tune", "--distribution", "mixed_v0", "--scenarios", "2", "--episodes", "2"]
+    args += ["--budget", "2", "--duration", "3.0", "--out", str(out), "--no-progress"]
+    assert main(args) == 0
+    res = json.loads(out.read_text())
+    assert res["name"] == "analytic_tuned" and res["distribution"] == "mixed_v0"
+    assert [u["scenario"] for u in res["units"]] == ["mixed_v0_s100000", "mixed_v0_s100001"]
+    assert (tmp_path / "mixed.optuna.db").exists()  # default storage next to the output
+    sc = load_distribution("mixed_v0").sample(900001)
+    G = load_tuned_gains(sc, str(out))
+    assert G.shape[0] == sc.n_vehicles
+    # running it again resumes the stored study
+    assert main(args) == 0
+    assert json.loads(out.read_text())["budget"] == 4
+    capsys.readouterr()
+    bad = ["tune", "--distribution", "mixed_v0", "--scenario-seed0", "900000", "--budget", "1"]
+    assert main([*bad, "--out", str(tmp_path / "x.json"), "--no-progress"]) == 2
+    assert "tune scenario seeds" in capsys.readouterr().err
