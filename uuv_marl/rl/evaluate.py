@@ -26,6 +26,7 @@ Metrics per policy (means over episodes; each episode averages over its N vehicl
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -217,84 +218,50 @@ examples:
   uuv-marl evaluate --agent agents/paper_disturbed_ppo --scenario paper_disturbed_v0 \\
       --episodes 20 --seed0 1000 --json agents/paper_disturbed_ppo/eval_paper_disturbed_v0.json
   uuv-marl evaluate --scenario paper_v0 --episodes 5 --json /tmp/analytic.json   # analytic only
+  uuv-marl evaluate --agent agents/paper_disturbed_ppo --suite heldout_v0 --json /tmp/suite.json
+
+suite mode (--suite NAME|FILE, see envs/suites/heldout_v0.toml): every scenario of the suite,
+the suite's episodes per stochastic scenario (1 per deterministic one), analytic_tuned = the
+suite's tuned file (or --tuned) for every scenario; the JSON holds scenarios[name] (the
+single-scenario report) and a summary with the targets.
 """
 
 
-def add_parser(subparsers: Any) -> argparse.ArgumentParser:
-    p = subparsers.add_parser(
-        "evaluate",
-        help="compare the analytic law, its tuned variant and RL agents on the same seeds",
-        description=(
-            "Run the paper-gain analytic law, analytic_tuned (if agents/tuned/<scenario>.json "
-            "or --tuned exists), the residual agent and optionally a direct agent on the same "
-            "seeds seed0 … seed0+episodes−1; print a table, write JSON and plots."
-        ),
-        epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--agent", metavar="DIR", default=None, help="residual agent directory")
-    p.add_argument("--scenario", default="paper_disturbed_v0", metavar="NAME")
-    p.add_argument("--episodes", type=int, default=20)
-    p.add_argument("--seed0", type=int, default=1000)
-    p.add_argument("--json", metavar="OUT", default=None, help="output JSON path")
-    p.add_argument("--direct-agent", metavar="PATH", default=None, help="direct-mode agent")
-    p.add_argument("--tuned", metavar="FILE", default=None, help="tuned gains JSON")
-    p.add_argument("--duration", type=float, default=None, help="override duration, s")
-    p.add_argument("--no-plots", action="store_true")
-    p.set_defaults(handler=_run)
-    return p
+def evaluate_scenario(
+    sc,
+    seeds: list[int],
+    agents: dict[str, tuple[Any, dict, str]],
+    tuned: dict | None = None,
+    traces: bool = True,
+) -> tuple[dict[str, dict], dict[str, Any]]:
+    """Run the analytic law, ``analytic_tuned`` (``tuned`` = a tune JSON dict, if given)
+    and the ``agents`` ({name: (policy fn, load_agent info, mode)}) on ``seeds``.
 
+    Returns (policies with traces, the JSON report without traces)."""
+    from uuv_marl.rl.tune import gains_from_json
 
-def _run(args: argparse.Namespace) -> int:
-    from uuv_marl.cli import CLIError
-    from uuv_marl.scenario import load_scenario
-
-    if args.episodes < 1:
-        raise CLIError(f"--episodes must be >= 1, got {args.episodes}")
-    sc = load_scenario(args.scenario)
-    if args.duration is not None:
-        if not args.duration > 0:
-            raise CLIError(f"--duration must be > 0, got {args.duration:g}")
-        sc = sc.replace(**{"sim.duration": float(args.duration)})
-    seeds = list(range(args.seed0, args.seed0 + args.episodes))
-    tuned_path = args.tuned or os.path.join("agents", "tuned", f"{sc.name}.json")
-    if args.tuned and not os.path.exists(args.tuned):
-        raise CLIError(f"--tuned: file not found: {args.tuned}")
-    policies: dict[str, dict] = {}
-    meta: dict[str, Any] = {}
     t0 = time.time()
-    print(f"{sc.name}: {len(seeds)} episodes, seeds {seeds[0]}…{seeds[-1]}", file=sys.stderr)
-    policies["analytic"] = run_episodes(sc, seeds, None, traces=True)
-    if os.path.exists(tuned_path):
-        g = load_tuned_gains(sc, tuned_path)
-        policies["analytic_tuned"] = run_episodes(sc, seeds, None, gains=g, traces=True)
-        meta["tuned_file"] = tuned_path
-    for name, path, mode in (
-        ("residual", args.agent, "residual"),
-        ("direct", args.direct_agent, "direct"),
-    ):
-        if path is None:
-            continue
-        if not os.path.exists(path):
-            raise CLIError(f"agent not found: {path}")
-        fn, info = load_agent(path)
+    policies: dict[str, dict] = {"analytic": run_episodes(sc, seeds, None, traces=traces)}
+    if tuned is not None:
+        policies["analytic_tuned"] = run_episodes(
+            sc, seeds, None, gains=gains_from_json(sc, tuned), traces=traces
+        )
+    meta: dict[str, Any] = {}
+    for name, (fn, info, mode) in agents.items():
         m = info["mode"] if name == "residual" else mode
         g = None
         if info["base_gains"] is not None and m == "residual":
-            from uuv_marl.rl.tune import gains_from_json
-
             g = gains_from_json(sc, info["base_gains"])
         policies[name] = run_episodes(
-            sc, seeds, fn, mode=m, alpha=info["alpha"], gains=g, traces=True
+            sc, seeds, fn, mode=m, alpha=info["alpha"], gains=g, traces=traces
         )
         meta[f"{name}_agent"] = {k: v for k, v in info.items() if k != "base_gains"}
         if info["base_gains"] is not None:
             meta[f"{name}_agent"]["base_gains"] = info["base_gains"].get("gains")
-    print(format_table(policies))
     result = {
         "scenario": sc.name,
         "duration_s": sc.duration,
-        "seeds": seeds,
+        "seeds": list(seeds),
         "episodes": len(seeds),
         "cost_definition": "negative per-vehicle return incl. failure penalty, mean over vehicles",
         "wall_time_s": time.time() - t0,
@@ -311,14 +278,187 @@ def _run(args: argparse.Namespace) -> int:
         bt = policies["analytic_tuned"]["mean_cost"]
         for v in result["policies"].values():
             v["cost_vs_analytic_tuned"] = v["mean_cost"] / bt - 1.0 if bt else None
+    return policies, result
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "evaluate",
+        help="compare the analytic law, its tuned variant and RL agents on the same seeds",
+        description=(
+            "Run the paper-gain analytic law, analytic_tuned (if agents/tuned/<scenario>.json "
+            "or --tuned exists), the residual agent and optionally a direct agent on the same "
+            "seeds seed0 … seed0+episodes−1; print a table, write JSON and plots. With "
+            "--suite: the same for every scenario of an evaluation suite, plus a summary."
+        ),
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--agent", metavar="DIR", default=None, help="residual agent directory")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--scenario", default=None, metavar="NAME",
+                     help="one scenario (default: paper_disturbed_v0)")  # fmt: skip
+    src.add_argument("--suite", default=None, metavar="NAME|FILE",
+                     help="an evaluation suite, e.g. heldout_v0 (envs/suites/)")  # fmt: skip
+    p.add_argument("--episodes", type=int, default=None,
+                   help="episodes (default 20; suite: the suite's value, per stochastic "
+                   "scenario)")  # fmt: skip
+    p.add_argument("--seed0", type=int, default=None,
+                   help="first episode seed (default 1000; suite: the suite's value)")  # fmt: skip
+    p.add_argument("--json", metavar="OUT", default=None, help="output JSON path")
+    p.add_argument("--direct-agent", metavar="PATH", default=None, help="direct-mode agent")
+    p.add_argument("--tuned", metavar="FILE", default=None,
+                   help="tuned gains JSON (default: agents/tuned/<scenario>.json; suite: "
+                   "the suite's file)")  # fmt: skip
+    p.add_argument("--duration", type=float, default=None, help="override duration, s")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="suite: no progress bar")
+    p.set_defaults(handler=_run)
+    return p
+
+
+def _load_agents(args) -> dict[str, tuple[Any, dict, str]]:
+    from uuv_marl.cli import CLIError
+
+    agents = {}
+    for name, path, mode in (
+        ("residual", args.agent, "residual"),
+        ("direct", args.direct_agent, "direct"),
+    ):
+        if path is None:
+            continue
+        if not os.path.exists(path):
+            raise CLIError(f"agent not found: {path}")
+        fn, info = load_agent(path)
+        agents[name] = (fn, info, mode)
+    return agents
+
+
+def _check_args(args) -> None:
+    from uuv_marl.cli import CLIError
+
+    if args.episodes is not None and args.episodes < 1:
+        raise CLIError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.duration is not None and not args.duration > 0:
+        raise CLIError(f"--duration must be > 0, got {args.duration:g}")
+    if args.tuned and not os.path.exists(args.tuned):
+        raise CLIError(f"--tuned: file not found: {args.tuned}")
+
+
+def _write_json(path: str, result: dict) -> None:
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    with open(path, "w") as f:
+        json.dump(result, f, indent=1)
+    print(f"wrote {path}")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from uuv_marl.scenario import load_scenario
+
+    _check_args(args)
+    if args.suite is not None:
+        return _run_suite(args)
+    sc = load_scenario(args.scenario or "paper_disturbed_v0")
+    if args.duration is not None:
+        sc = sc.replace(**{"sim.duration": float(args.duration)})
+    seed0 = 1000 if args.seed0 is None else args.seed0
+    seeds = list(range(seed0, seed0 + (args.episodes or 20)))
+    tuned_path = args.tuned or os.path.join("agents", "tuned", f"{sc.name}.json")
+    tuned = None
+    if os.path.exists(tuned_path):
+        with open(tuned_path) as f:
+            tuned = json.load(f)
+    agents = _load_agents(args)
+    print(f"{sc.name}: {len(seeds)} episodes, seeds {seeds[0]}…{seeds[-1]}", file=sys.stderr)
+    policies, result = evaluate_scenario(sc, seeds, agents, tuned)
+    if tuned is not None:
+        result = {**result, "tuned_file": tuned_path}
+    print(format_table(policies))
     if args.json:
-        d = os.path.dirname(os.path.abspath(args.json))
-        os.makedirs(d, exist_ok=True)
-        with open(args.json, "w") as f:
-            json.dump(result, f, indent=1)
-        print(f"wrote {args.json}")
+        _write_json(args.json, result)
         if not args.no_plots:
             prefix = os.path.splitext(args.json)[0]
             for p in write_plots(policies, prefix, sc.name):
                 print(f"wrote {p}")
     return 0
+
+
+def _run_suite(args: argparse.Namespace) -> int:
+    from tqdm.auto import tqdm
+
+    from uuv_marl.cli import CLIError
+    from uuv_marl.rl.suite import format_summary, load_suite, summarize
+
+    suite = load_suite(args.suite)
+    if args.seed0 is not None:
+        suite = dataclasses.replace(suite, episode_seed0=int(args.seed0))
+    tuned_path = args.tuned or suite.tuned_path()
+    if not os.path.exists(tuned_path):
+        raise CLIError(f"suite {suite.name}: tuned gains file not found: {tuned_path}")
+    with open(tuned_path) as f:
+        tuned = json.load(f)
+    agents = _load_agents(args)
+    entries = suite.entries(args.episodes)
+    t0 = time.time()
+    scenarios: dict[str, dict] = {}
+    bar = tqdm(entries, desc=f"suite {suite.name}", unit="scenario", disable=args.no_progress)
+    for e in bar:
+        sc = e.scenario
+        bar.set_postfix_str(sc.name)
+        if args.duration is not None:
+            sc = sc.replace(**{"sim.duration": float(args.duration)})
+        _, rep = evaluate_scenario(sc, list(e.seeds), agents, tuned, traces=False)
+        rep.update(kind=e.kind, deterministic=e.deterministic, source=e.source)
+        rep["description"] = sc.description
+        scenarios[sc.name] = rep
+    bar.close()
+    result: dict[str, Any] = {
+        "suite": suite.name,
+        "suite_version": suite.version,
+        "suite_file": suite.source,
+        "tuned_file": tuned_path,
+        "tuned_gains": tuned.get("gains"),
+        "episodes_per_stochastic_scenario": args.episodes or suite.episodes,
+        "episodes_per_deterministic_scenario": 1,
+        "episode_seed0": suite.episode_seed0,
+        "duration_override_s": args.duration,
+        "wall_time_s": None,
+        "agents": {
+            k: {kk: vv for kk, vv in v[1].items() if kk != "base_gains"} for k, v in agents.items()
+        },  # fmt: skip
+        "scenarios": scenarios,
+    }
+    if "residual" in agents:
+        result["summary"] = summarize(scenarios)
+    result["wall_time_s"] = time.time() - t0
+    _print_suite(scenarios)
+    if "summary" in result:
+        print()
+        print(format_summary(result["summary"]))
+    print(f"suite {suite.name}: {len(scenarios)} scenarios in {result['wall_time_s']:.0f} s")
+    if args.json:
+        _write_json(args.json, result)
+    return 0
+
+
+def _print_suite(scenarios: dict[str, dict]) -> None:
+    names = list(scenarios)
+    w = max(len(n) for n in names)
+    pols = [
+        p
+        for p in ("analytic", "analytic_tuned", "residual")
+        if p in scenarios[names[0]]["policies"]
+    ]
+    print(f"{'scenario':<{w}}  kind       eps  " + "  ".join(f"{p + ' cost':>20}" for p in pols)
+          + "  residual ss |y1|,|z1| [m]  fail a/t/r")  # fmt: skip
+    for n in names:
+        r = scenarios[n]
+        P = r["policies"]
+        costs = "  ".join(f"{P[p]['mean_cost']:>20.4g}" for p in pols)
+        ss = "n/a"
+        if "residual" in P:
+            y, z = P["residual"]["ss_abs_cross_track_m"], P["residual"]["ss_abs_vertical_m"]
+            ss = "n/a" if y is None or z is None else f"{y:.3g}, {z:.3g}"
+        fails = "/".join(f"{P[p]['failure_rate']:.2f}" for p in pols)
+        print(f"{n:<{w}}  {r['kind']:<9}  {r['episodes']:>3}  {costs}  {ss:>26}  {fails}")

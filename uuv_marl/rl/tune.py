@@ -380,7 +380,7 @@ def _storage_url(arg: str | None, out: str) -> str | None:
         arg = os.path.splitext(out)[0] + ".optuna.db"
     if "://" in arg:
         return arg
-    return "sqlite:///" + os.path.abspath(arg)
+    return "sqlite:///" + arg  # a relative path stays relative to the working directory
 
 
 def _run(args: argparse.Namespace) -> int:
