@@ -1,26 +1,15 @@
 """``uuv-marl evaluate``: the analytic law, its tuned variant and RL agents on the same seeds.
 
-The episode runner and the metric definitions live in :mod:`uuv_marl.rl.episodes`
-(re-exported here).  The text below is that module's.
+The episodes and every metric (``mean_cost``, RMS errors, ``ss_abs_cross_track_m`` /
+``ss_abs_vertical_m`` = mean true |y1|, |z1| over t >= 60 s of the surviving episodes, ...)
+are defined in :mod:`uuv_marl.rl.episodes` (``run_episodes`` is re-exported here).  Each
+policy runs one batch of episodes, episode ``k`` seeded by ``seeds[k]``, so every policy
+sees identical episodes.
 
-Episodes run as one batch (B = number of seeds).  Episode ``k`` is *seeded* by
-``seeds[k]``: its initial state perturbation, model mismatch and current direction are
-drawn from ``np.random.default_rng(seeds[k])``; the per-step noise (sensor noise,
-Gauss-Markov current, comm dropout) of the whole batch comes from
-``np.random.default_rng([*seeds, STEP_SALT])``.  Every policy therefore sees identical
-episodes (the draws per step do not depend on the actions).
-
-Metrics per policy (means over episodes; each episode averages over its N vehicles):
-
-- ``mean_cost`` / ``std_cost``: episode cost = negative per-vehicle return, including the
-  failure penalty (``episode.failure_penalty`` per remaining step);
-- ``rms_cross_track_m`` / ``rms_vertical_m``: RMS of the *true* path-frame errors y1, z1
-  (``BatchEnv.extra``) over the steps the episode lasted;
-- ``rms_spacing_m``: RMS over time of max_ij |γ_i − γ_j|;
-- ``energy_J``: mechanical control work per vehicle and episode;
-- ``saturation_frac``: fraction of (vehicle, step) samples with an actuator within 0.1 % of
-  its limit;
-- ``failure_rate``: fraction of episodes that terminated by a failure.
+Single scenario: ``--scenario S`` (analytic, ``analytic_tuned`` from
+``agents/tuned/<S>.json`` or ``--tuned FILE``, the agents).  Suite: ``--suite NAME`` runs
+every scenario of an evaluation suite (:mod:`uuv_marl.rl.suite`) and adds a ``summary``
+against the targets.
 """
 
 from __future__ import annotations
@@ -400,7 +389,7 @@ def _run_suite(args: argparse.Namespace) -> int:
         tuned = json.load(f)
     agents = _load_agents(args)
     entries = suite.entries(args.episodes)
-    t0 = time.time()
+    t0, c0 = time.time(), time.process_time()
     scenarios: dict[str, dict] = {}
     bar = tqdm(entries, desc=f"suite {suite.name}", unit="scenario", disable=args.no_progress)
     for e in bar:
@@ -424,6 +413,7 @@ def _run_suite(args: argparse.Namespace) -> int:
         "episode_seed0": suite.episode_seed0,
         "duration_override_s": args.duration,
         "wall_time_s": None,
+        "cpu_time_s": None,
         "agents": {
             k: {kk: vv for kk, vv in v[1].items() if kk != "base_gains"} for k, v in agents.items()
         },  # fmt: skip
@@ -432,11 +422,15 @@ def _run_suite(args: argparse.Namespace) -> int:
     if "residual" in agents:
         result["summary"] = summarize(scenarios)
     result["wall_time_s"] = time.time() - t0
+    result["cpu_time_s"] = time.process_time() - c0
     _print_suite(scenarios)
     if "summary" in result:
         print()
         print(format_summary(result["summary"]))
-    print(f"suite {suite.name}: {len(scenarios)} scenarios in {result['wall_time_s']:.0f} s")
+    print(
+        f"suite {suite.name}: {len(scenarios)} scenarios in {result['wall_time_s']:.0f} s "
+        f"wall ({result['cpu_time_s']:.0f} s CPU)"
+    )
     if args.json:
         _write_json(args.json, result)
     return 0
