@@ -111,13 +111,40 @@ def agent():
     return AGENT
 
 
-def test_tiny_suite_run(tmp_path, agent):
+def _tiny_suite(tmp_path):
     suite = tmp_path / "tiny.toml"
     suite.write_text(
         '[suite]\nname = "tiny"\ntuned = "agents/tuned/paper_disturbed_v0.json"\n'
         'episodes = 2\nepisode_seed0 = 1000\nbundled = ["paper_v0", "paper_disturbed_v0"]\n'
         '[suite.generated]\ndistribution = "mixed_v0"\nseed0 = 900000\ncount = 1\n'
     )
+    return suite
+
+
+def test_tiny_suite_run_analytic_only(tmp_path):
+    suite = _tiny_suite(tmp_path)
+    out = tmp_path / "suite.json"
+    args = ["evaluate", "--suite", str(suite), "--json", str(out), "--duration", "3.0"]
+    assert main([*args, "--no-progress"]) == 0
+    res = json.loads(out.read_text())
+    assert list(res["scenarios"]) == ["paper_v0", "paper_disturbed_v0", "mixed_v0_s900000"]
+    assert res["tuned_file"].endswith("agents/tuned/paper_disturbed_v0.json")
+    assert "summary" not in res  # no residual agent, nothing to summarise
+    pv, pd = res["scenarios"]["paper_v0"], res["scenarios"]["paper_disturbed_v0"]
+    assert (pv["kind"], pv["episodes"], pv["deterministic"]) == ("clean", 1, True)
+    assert (pd["kind"], pd["episodes"], pd["seeds"]) == ("disturbed", 2, [1000, 1001])
+    for rep in res["scenarios"].values():
+        assert set(rep["policies"]) == {"analytic", "analytic_tuned"}
+        assert rep["duration_s"] == 3.0
+        assert (
+            rep["policies"]["analytic_tuned"]["mean_cost"]
+            != rep["policies"]["analytic"]["mean_cost"]
+        )
+
+
+@pytest.mark.slow
+def test_tiny_suite_run(tmp_path, agent):
+    suite = _tiny_suite(tmp_path)
     out = tmp_path / "suite.json"
     args = ["evaluate", "--agent", agent, "--suite", str(suite), "--json", str(out)]
     assert main([*args, "--duration", "62.0", "--no-progress"]) == 0
