@@ -1,36 +1,39 @@
 """``uuv-marl evaluate``: the analytic law, its tuned variant and RL agents on the same seeds.
 
-Episodes run as one batch (B = number of seeds).  Episode ``k`` is *seeded* by
-``seeds[k]``: its initial state perturbation, model mismatch and current direction are
-drawn from ``np.random.default_rng(seeds[k])``; the per-step noise (sensor noise,
-Gauss-Markov current, comm dropout) of the whole batch comes from
-``np.random.default_rng([*seeds, STEP_SALT])``.  Every policy therefore sees identical
-episodes (the draws per step do not depend on the actions).
+The episodes and every metric (``mean_cost``, RMS errors, ``ss_abs_cross_track_m`` /
+``ss_abs_vertical_m`` = mean true |y1|, |z1| over t >= 60 s of the surviving episodes, ...)
+are defined in :mod:`uuv_marl.rl.episodes` (``run_episodes`` is re-exported here).  Each
+policy runs one batch of episodes, episode ``k`` seeded by ``seeds[k]``, so every policy
+sees identical episodes.
 
-Metrics per policy (means over episodes; each episode averages over its N vehicles):
-
-- ``mean_cost`` / ``std_cost``: episode cost = negative per-vehicle return, including the
-  failure penalty (``episode.failure_penalty`` per remaining step);
-- ``rms_cross_track_m`` / ``rms_vertical_m``: RMS of the *true* path-frame errors y1, z1
-  (``BatchEnv.extra``) over the steps the episode lasted;
-- ``rms_spacing_m``: RMS over time of max_ij |γ_i − γ_j|;
-- ``energy_J``: mechanical control work per vehicle and episode;
-- ``saturation_frac``: fraction of (vehicle, step) samples with an actuator within 0.1 % of
-  its limit;
-- ``failure_rate``: fraction of episodes that terminated by a failure.
+Single scenario: ``--scenario S`` (analytic, ``analytic_tuned`` from
+``agents/tuned/<S>.json`` or ``--tuned FILE``, the agents).  Suite: ``--suite NAME`` runs
+every scenario of an evaluation suite (:mod:`uuv_marl.rl.suite`) and adds a ``summary``
+against the targets.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+
+from uuv_marl.rl.episodes import (  # noqa: F401  (re-exported)
+    METRIC_KEYS,
+    SAT_TOL,
+    SS_KEYS,
+    SS_T0,
+    STEP_SALT,
+    PolicyFn,
+    analytic_cost,
+    run_episodes,
+)
 
 __all__ = [
     "run_episodes",
@@ -40,132 +43,6 @@ __all__ = [
     "add_parser",
     "METRIC_KEYS",
 ]
-
-STEP_SALT = 0x5EED
-SAT_TOL = 1e-3
-METRIC_KEYS = (
-    "mean_cost",
-    "std_cost",
-    "rms_cross_track_m",
-    "rms_vertical_m",
-    "rms_spacing_m",
-    "energy_J",
-    "saturation_frac",
-    "failure_rate",
-)
-
-PolicyFn = Callable[[np.ndarray], np.ndarray]
-
-
-def run_episodes(
-    scenario,
-    seeds: Sequence[int],
-    policy: PolicyFn | None = None,
-    mode: str = "residual",
-    alpha: float = 1.0,
-    gains: np.ndarray | None = None,
-    overrides: dict | None = None,
-    traces: bool = False,
-) -> dict[str, Any]:
-    """Run one episode per seed, as one batch; return the metrics dict (module doc).
-
-    ``policy(obs (B·N, 29) float32) -> actions (B·N, 3)``; None = zero residual (the
-    analytic law, with ``gains`` if given).  With ``traces`` the result also holds
-    ``trace_t``, ``trace_cross_track`` and ``trace_vertical`` (mean |y1|, |z1| over live
-    episodes and vehicles at each step).
-    """
-    from uuv_marl.envs.batch import BatchEnv
-
-    seeds = [int(s) for s in seeds]
-    B = len(seeds)
-    if B == 0:
-        raise ValueError("run_episodes: no seeds")
-    env = BatchEnv(
-        scenario,
-        batch_size=B,
-        mode=mode if policy is not None else "reference",
-        alpha=alpha,
-        gains=gains,
-        **(overrides or {}),
-    )
-    N, T = env.N, env.n_steps
-    for b, s in enumerate(seeds):
-        env.reset(np.random.default_rng(s), envs=[b])
-    step_rng = np.random.default_rng([*seeds, STEP_SALT])
-    alive = np.ones(B, dtype=bool)
-    failed = np.zeros(B, dtype=bool)
-    cost = np.zeros(B)
-    n = np.zeros(B)
-    sq_y = np.zeros(B)
-    sq_z = np.zeros(B)
-    sq_sp = np.zeros(B)
-    energy = np.zeros(B)
-    sat = np.zeros(B)
-    causes: list[str] = [""] * B
-    # saturated: a component within 0.1 % of its limit (the reward module's exact-limit flag
-    # flips on sub-newton residuals when τ_ref itself sits on the limit)
-    sat_lim = (1.0 - SAT_TOL) * env.sim.tau_lim
-    tr_y = np.full(T, np.nan) if traces else None
-    tr_z = np.full(T, np.nan) if traces else None
-    for t in range(T):
-        if policy is None:
-            act = None
-        else:
-            obs = env.obs.reshape(B * N, -1).astype(np.float32)
-            act = np.asarray(policy(obs), dtype=np.float64).reshape(B, N, 3)
-        _, reward, term, trunc, _ = env.step(step_rng, act)
-        a = alive
-        cost[a] -= reward[a].mean(axis=1)
-        y1 = env.extra[:, :, 3]
-        z1 = env.extra[:, :, 4]
-        sq_y[a] += (y1[a] ** 2).mean(axis=1)
-        sq_z[a] += (z1[a] ** 2).mean(axis=1)
-        g = env.sim.gamma
-        sp = g.max(axis=1) - g.min(axis=1)
-        sq_sp[a] += sp[a] ** 2
-        energy[a] += env.extra[a, :, 0].mean(axis=1)
-        satd = (np.abs(env.sim.tau) >= sat_lim).any(axis=2)
-        sat[a] += satd[a].mean(axis=1)
-        n[a] += 1
-        if traces:
-            tr_y[t] = np.abs(y1[a]).mean()
-            tr_z[t] = np.abs(z1[a]).mean()
-        newly = a & term
-        for b in np.flatnonzero(newly):
-            causes[b] = ",".join(sorted({c for c in env.failure_names(b) if c}))
-        failed |= newly
-        alive = a & ~(term | trunc)
-        if not alive.any():
-            break
-    n = np.maximum(n, 1)
-    rms_y = np.sqrt(sq_y / n)
-    rms_z = np.sqrt(sq_z / n)
-    out: dict[str, Any] = {
-        "mean_cost": float(cost.mean()),
-        "std_cost": float(cost.std()),
-        "rms_cross_track_m": float(rms_y.mean()),
-        "rms_vertical_m": float(rms_z.mean()),
-        "rms_spacing_m": float(np.sqrt(sq_sp / n).mean()),
-        "energy_J": float(energy.mean()),
-        "saturation_frac": float((sat / n).mean()),
-        "failure_rate": float(failed.mean()),
-        "costs": cost.tolist(),
-        "rms_cross_track_per_seed": rms_y.tolist(),
-        "rms_vertical_per_seed": rms_z.tolist(),
-        "failed": failed.tolist(),
-        "failure_causes": causes,
-        "steps": n.astype(int).tolist(),
-    }
-    if traces:
-        out["trace_t"] = (np.arange(1, T + 1) * env.scenario.dt).tolist()
-        out["trace_cross_track"] = tr_y.tolist()
-        out["trace_vertical"] = tr_z.tolist()
-    return out
-
-
-def analytic_cost(scenario, seeds, gains=None, overrides=None) -> dict[str, Any]:
-    """Metrics of the analytic law (paper gains, or ``gains``) on ``seeds``."""
-    return run_episodes(scenario, seeds, None, gains=gains, overrides=overrides)
 
 
 # ---------------------------------------------------------------------------------------
@@ -330,84 +207,50 @@ examples:
   uuv-marl evaluate --agent agents/paper_disturbed_ppo --scenario paper_disturbed_v0 \\
       --episodes 20 --seed0 1000 --json agents/paper_disturbed_ppo/eval_paper_disturbed_v0.json
   uuv-marl evaluate --scenario paper_v0 --episodes 5 --json /tmp/analytic.json   # analytic only
+  uuv-marl evaluate --agent agents/paper_disturbed_ppo --suite heldout_v0 --json /tmp/suite.json
+
+suite mode (--suite NAME|FILE, see envs/suites/heldout_v0.toml): every scenario of the suite,
+the suite's episodes per stochastic scenario (1 per deterministic one), analytic_tuned = the
+suite's tuned file (or --tuned) for every scenario; the JSON holds scenarios[name] (the
+single-scenario report) and a summary with the targets.
 """
 
 
-def add_parser(subparsers: Any) -> argparse.ArgumentParser:
-    p = subparsers.add_parser(
-        "evaluate",
-        help="compare the analytic law, its tuned variant and RL agents on the same seeds",
-        description=(
-            "Run the paper-gain analytic law, analytic_tuned (if agents/tuned/<scenario>.json "
-            "or --tuned exists), the residual agent and optionally a direct agent on the same "
-            "seeds seed0 … seed0+episodes−1; print a table, write JSON and plots."
-        ),
-        epilog=_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--agent", metavar="DIR", default=None, help="residual agent directory")
-    p.add_argument("--scenario", default="paper_disturbed_v0", metavar="NAME")
-    p.add_argument("--episodes", type=int, default=20)
-    p.add_argument("--seed0", type=int, default=1000)
-    p.add_argument("--json", metavar="OUT", default=None, help="output JSON path")
-    p.add_argument("--direct-agent", metavar="PATH", default=None, help="direct-mode agent")
-    p.add_argument("--tuned", metavar="FILE", default=None, help="tuned gains JSON")
-    p.add_argument("--duration", type=float, default=None, help="override duration, s")
-    p.add_argument("--no-plots", action="store_true")
-    p.set_defaults(handler=_run)
-    return p
+def evaluate_scenario(
+    sc,
+    seeds: list[int],
+    agents: dict[str, tuple[Any, dict, str]],
+    tuned: dict | None = None,
+    traces: bool = True,
+) -> tuple[dict[str, dict], dict[str, Any]]:
+    """Run the analytic law, ``analytic_tuned`` (``tuned`` = a tune JSON dict, if given)
+    and the ``agents`` ({name: (policy fn, load_agent info, mode)}) on ``seeds``.
 
+    Returns (policies with traces, the JSON report without traces)."""
+    from uuv_marl.rl.tune import gains_from_json
 
-def _run(args: argparse.Namespace) -> int:
-    from uuv_marl.cli import CLIError
-    from uuv_marl.scenario import load_scenario
-
-    if args.episodes < 1:
-        raise CLIError(f"--episodes must be >= 1, got {args.episodes}")
-    sc = load_scenario(args.scenario)
-    if args.duration is not None:
-        if not args.duration > 0:
-            raise CLIError(f"--duration must be > 0, got {args.duration:g}")
-        sc = sc.replace(**{"sim.duration": float(args.duration)})
-    seeds = list(range(args.seed0, args.seed0 + args.episodes))
-    tuned_path = args.tuned or os.path.join("agents", "tuned", f"{sc.name}.json")
-    if args.tuned and not os.path.exists(args.tuned):
-        raise CLIError(f"--tuned: file not found: {args.tuned}")
-    policies: dict[str, dict] = {}
-    meta: dict[str, Any] = {}
     t0 = time.time()
-    print(f"{sc.name}: {len(seeds)} episodes, seeds {seeds[0]}…{seeds[-1]}", file=sys.stderr)
-    policies["analytic"] = run_episodes(sc, seeds, None, traces=True)
-    if os.path.exists(tuned_path):
-        g = load_tuned_gains(sc, tuned_path)
-        policies["analytic_tuned"] = run_episodes(sc, seeds, None, gains=g, traces=True)
-        meta["tuned_file"] = tuned_path
-    for name, path, mode in (
-        ("residual", args.agent, "residual"),
-        ("direct", args.direct_agent, "direct"),
-    ):
-        if path is None:
-            continue
-        if not os.path.exists(path):
-            raise CLIError(f"agent not found: {path}")
-        fn, info = load_agent(path)
+    policies: dict[str, dict] = {"analytic": run_episodes(sc, seeds, None, traces=traces)}
+    if tuned is not None:
+        policies["analytic_tuned"] = run_episodes(
+            sc, seeds, None, gains=gains_from_json(sc, tuned), traces=traces
+        )
+    meta: dict[str, Any] = {}
+    for name, (fn, info, mode) in agents.items():
         m = info["mode"] if name == "residual" else mode
         g = None
         if info["base_gains"] is not None and m == "residual":
-            from uuv_marl.rl.tune import gains_from_json
-
             g = gains_from_json(sc, info["base_gains"])
         policies[name] = run_episodes(
-            sc, seeds, fn, mode=m, alpha=info["alpha"], gains=g, traces=True
+            sc, seeds, fn, mode=m, alpha=info["alpha"], gains=g, traces=traces
         )
         meta[f"{name}_agent"] = {k: v for k, v in info.items() if k != "base_gains"}
         if info["base_gains"] is not None:
             meta[f"{name}_agent"]["base_gains"] = info["base_gains"].get("gains")
-    print(format_table(policies))
     result = {
         "scenario": sc.name,
         "duration_s": sc.duration,
-        "seeds": seeds,
+        "seeds": list(seeds),
         "episodes": len(seeds),
         "cost_definition": "negative per-vehicle return incl. failure penalty, mean over vehicles",
         "wall_time_s": time.time() - t0,
@@ -424,14 +267,192 @@ def _run(args: argparse.Namespace) -> int:
         bt = policies["analytic_tuned"]["mean_cost"]
         for v in result["policies"].values():
             v["cost_vs_analytic_tuned"] = v["mean_cost"] / bt - 1.0 if bt else None
+    return policies, result
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "evaluate",
+        help="compare the analytic law, its tuned variant and RL agents on the same seeds",
+        description=(
+            "Run the paper-gain analytic law, analytic_tuned (if agents/tuned/<scenario>.json "
+            "or --tuned exists), the residual agent and optionally a direct agent on the same "
+            "seeds seed0 … seed0+episodes−1; print a table, write JSON and plots. With "
+            "--suite: the same for every scenario of an evaluation suite, plus a summary."
+        ),
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--agent", metavar="DIR", default=None, help="residual agent directory")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--scenario", default=None, metavar="NAME",
+                     help="one scenario (default: paper_disturbed_v0)")  # fmt: skip
+    src.add_argument("--suite", default=None, metavar="NAME|FILE",
+                     help="an evaluation suite, e.g. heldout_v0 (envs/suites/)")  # fmt: skip
+    p.add_argument("--episodes", type=int, default=None,
+                   help="episodes (default 20; suite: the suite's value, per stochastic "
+                   "scenario)")  # fmt: skip
+    p.add_argument("--seed0", type=int, default=None,
+                   help="first episode seed (default 1000; suite: the suite's value)")  # fmt: skip
+    p.add_argument("--json", metavar="OUT", default=None, help="output JSON path")
+    p.add_argument("--direct-agent", metavar="PATH", default=None, help="direct-mode agent")
+    p.add_argument("--tuned", metavar="FILE", default=None,
+                   help="tuned gains JSON (default: agents/tuned/<scenario>.json; suite: "
+                   "the suite's file)")  # fmt: skip
+    p.add_argument("--duration", type=float, default=None, help="override duration, s")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="suite: no progress bar")
+    p.set_defaults(handler=_run)
+    return p
+
+
+def _load_agents(args) -> dict[str, tuple[Any, dict, str]]:
+    from uuv_marl.cli import CLIError
+
+    agents = {}
+    for name, path, mode in (
+        ("residual", args.agent, "residual"),
+        ("direct", args.direct_agent, "direct"),
+    ):
+        if path is None:
+            continue
+        if not os.path.exists(path):
+            raise CLIError(f"agent not found: {path}")
+        fn, info = load_agent(path)
+        agents[name] = (fn, info, mode)
+    return agents
+
+
+def _check_args(args) -> None:
+    from uuv_marl.cli import CLIError
+
+    if args.episodes is not None and args.episodes < 1:
+        raise CLIError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.duration is not None and not args.duration > 0:
+        raise CLIError(f"--duration must be > 0, got {args.duration:g}")
+    if args.tuned and not os.path.exists(args.tuned):
+        raise CLIError(f"--tuned: file not found: {args.tuned}")
+
+
+def _write_json(path: str, result: dict) -> None:
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    with open(path, "w") as f:
+        json.dump(result, f, indent=1)
+    print(f"wrote {path}")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from uuv_marl.scenario import load_scenario
+
+    _check_args(args)
+    if args.suite is not None:
+        return _run_suite(args)
+    sc = load_scenario(args.scenario or "paper_disturbed_v0")
+    if args.duration is not None:
+        sc = sc.replace(**{"sim.duration": float(args.duration)})
+    seed0 = 1000 if args.seed0 is None else args.seed0
+    seeds = list(range(seed0, seed0 + (args.episodes or 20)))
+    tuned_path = args.tuned or os.path.join("agents", "tuned", f"{sc.name}.json")
+    tuned = None
+    if os.path.exists(tuned_path):
+        with open(tuned_path) as f:
+            tuned = json.load(f)
+    agents = _load_agents(args)
+    print(f"{sc.name}: {len(seeds)} episodes, seeds {seeds[0]}…{seeds[-1]}", file=sys.stderr)
+    policies, result = evaluate_scenario(sc, seeds, agents, tuned)
+    if tuned is not None:
+        result = {**result, "tuned_file": tuned_path}
+    print(format_table(policies))
     if args.json:
-        d = os.path.dirname(os.path.abspath(args.json))
-        os.makedirs(d, exist_ok=True)
-        with open(args.json, "w") as f:
-            json.dump(result, f, indent=1)
-        print(f"wrote {args.json}")
+        _write_json(args.json, result)
         if not args.no_plots:
             prefix = os.path.splitext(args.json)[0]
             for p in write_plots(policies, prefix, sc.name):
                 print(f"wrote {p}")
     return 0
+
+
+def _run_suite(args: argparse.Namespace) -> int:
+    from tqdm.auto import tqdm
+
+    from uuv_marl.cli import CLIError
+    from uuv_marl.rl.suite import format_summary, load_suite, summarize
+
+    suite = load_suite(args.suite)
+    if args.seed0 is not None:
+        suite = dataclasses.replace(suite, episode_seed0=int(args.seed0))
+    tuned_path = args.tuned or suite.tuned_path()
+    if not os.path.exists(tuned_path):
+        raise CLIError(f"suite {suite.name}: tuned gains file not found: {tuned_path}")
+    with open(tuned_path) as f:
+        tuned = json.load(f)
+    agents = _load_agents(args)
+    entries = suite.entries(args.episodes)
+    t0, c0 = time.time(), time.process_time()
+    scenarios: dict[str, dict] = {}
+    bar = tqdm(entries, desc=f"suite {suite.name}", unit="scenario", disable=args.no_progress)
+    for e in bar:
+        sc = e.scenario
+        bar.set_postfix_str(sc.name)
+        if args.duration is not None:
+            sc = sc.replace(**{"sim.duration": float(args.duration)})
+        _, rep = evaluate_scenario(sc, list(e.seeds), agents, tuned, traces=False)
+        rep.update(kind=e.kind, deterministic=e.deterministic, source=e.source)
+        rep["description"] = sc.description
+        scenarios[sc.name] = rep
+    bar.close()
+    result: dict[str, Any] = {
+        "suite": suite.name,
+        "suite_version": suite.version,
+        "suite_file": suite.source,
+        "tuned_file": tuned_path,
+        "tuned_gains": tuned.get("gains"),
+        "episodes_per_stochastic_scenario": args.episodes or suite.episodes,
+        "episodes_per_deterministic_scenario": 1,
+        "episode_seed0": suite.episode_seed0,
+        "duration_override_s": args.duration,
+        "wall_time_s": None,
+        "cpu_time_s": None,
+        "agents": {
+            k: {kk: vv for kk, vv in v[1].items() if kk != "base_gains"} for k, v in agents.items()
+        },  # fmt: skip
+        "scenarios": scenarios,
+    }
+    if "residual" in agents:
+        result["summary"] = summarize(scenarios)
+    result["wall_time_s"] = time.time() - t0
+    result["cpu_time_s"] = time.process_time() - c0
+    _print_suite(scenarios)
+    if "summary" in result:
+        print()
+        print(format_summary(result["summary"]))
+    print(
+        f"suite {suite.name}: {len(scenarios)} scenarios in {result['wall_time_s']:.0f} s "
+        f"wall ({result['cpu_time_s']:.0f} s CPU)"
+    )
+    if args.json:
+        _write_json(args.json, result)
+    return 0
+
+
+def _print_suite(scenarios: dict[str, dict]) -> None:
+    names = list(scenarios)
+    w = max(len(n) for n in names)
+    pols = [
+        p
+        for p in ("analytic", "analytic_tuned", "residual")
+        if p in scenarios[names[0]]["policies"]
+    ]
+    print(f"{'scenario':<{w}}  kind       eps  " + "  ".join(f"{p + ' cost':>20}" for p in pols)
+          + "  residual ss |y1|,|z1| [m]  fail a/t/r")  # fmt: skip
+    for n in names:
+        r = scenarios[n]
+        P = r["policies"]
+        costs = "  ".join(f"{P[p]['mean_cost']:>20.4g}" for p in pols)
+        ss = "n/a"
+        if "residual" in P:
+            y, z = P["residual"]["ss_abs_cross_track_m"], P["residual"]["ss_abs_vertical_m"]
+            ss = "n/a" if y is None or z is None else f"{y:.3g}, {z:.3g}"
+        fails = "/".join(f"{P[p]['failure_rate']:.2f}" for p in pols)
+        print(f"{n:<{w}}  {r['kind']:<9}  {r['episodes']:>3}  {costs}  {ss:>26}  {fails}")
