@@ -36,8 +36,8 @@ from uuv_marl.dynamics import plant_params, rk4_vehicle
 from uuv_marl.residual import compose_component
 
 #: Failure causes (index = code).  0 means no failure.
-FAILURES = ("", "non_finite_state", "pitch_limit", "path_distance", "path_end")
-F_OK, F_NONFINITE, F_PITCH, F_DISTANCE, F_END = range(5)
+FAILURES = ("", "non_finite_state", "pitch_limit", "path_distance", "path_end", "divergence")
+F_OK, F_NONFINITE, F_PITCH, F_DISTANCE, F_END, F_DIVERGENCE = range(6)
 
 #: Below this batch size the serial twin of the step kernel is used (measured on 2 cores:
 #: the reference-count-free serial loop beats the thread-pool launch up to ~64 envs, and
@@ -46,12 +46,23 @@ PARALLEL_MIN_BATCH = 64
 
 
 @njit(cache=True, inline="always")
-def failure_code(e, n, d, c, path_tau_max, max_dist, max_pitch):
+def failure_code(e, n, d, c, path_tau_max, max_dist, max_pitch, max_speed, max_rate):
     """Failure code of one vehicle (η ``e``, ν ``n``, diagnostics ``d``, controller state
-    ``c``); the most severe cause wins: non-finite > pitch > distance > path end."""
+    ``c``); the most severe cause wins: non-finite > divergence > pitch > distance > path
+    end.  Divergence: a body velocity |u|, |v|, |w| above ``max_speed`` (m/s) or a rate
+    |q|, |r| above ``max_rate`` (rad/s), far outside what the vehicle can physically reach
+    (the integration has blown up, or is about to)."""
     for j in range(5):
         if not (math.isfinite(e[j]) and math.isfinite(n[j])):
             return F_NONFINITE
+    if (
+        abs(n[0]) > max_speed
+        or abs(n[1]) > max_speed
+        or abs(n[2]) > max_speed
+        or abs(n[3]) > max_rate
+        or abs(n[4]) > max_rate
+    ):
+        return F_DIVERGENCE
     if abs(e[3]) >= max_pitch:
         return F_PITCH
     dist = math.sqrt(d[L.D_X1] * d[L.D_X1] + d[L.D_Y1] * d[L.D_Y1] + d[L.D_Z1] * d[L.D_Z1])
@@ -63,13 +74,14 @@ def failure_code(e, n, d, c, path_tau_max, max_dist, max_pitch):
 
 
 @njit(cache=True)
-def failure_codes(eta, nu, D, C, path_tau_max, max_dist, max_pitch, out):
+def failure_codes(eta, nu, D, C, path_tau_max, max_dist, max_pitch, max_speed, max_rate, out):
     """Fill ``out`` (B, N) int64 with :func:`failure_code` of every vehicle."""
     for b in range(eta.shape[0]):
         for i in range(eta.shape[1]):
             out[b, i] = failure_code(
-                eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], max_dist, max_pitch
-            )
+                eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], max_dist, max_pitch,
+                max_speed, max_rate,
+            )  # fmt: skip
 
 
 @njit(cache=True, inline="always")

@@ -17,7 +17,7 @@ TOML layout::
     [coordination]   v_D, K, adjacency (n x n of 0/1) or neighbours (lists of 0-based indices)
     [disturbances.limits|noise|current|mismatch|comm|init]
     [reward]         weights, all >= 0
-    [episode]        max_path_distance, max_pitch_deg, failure_penalty
+    [episode]        max_path_distance, max_pitch_deg, max_speed, max_rate, failure_penalty
     [[vehicles]]     eta0 = [x, y, z, theta, psi], nu0 = [u, v, w, q, r], s0, path_scale,
                      path = { kind = "...", ... }
 
@@ -225,6 +225,11 @@ class RewardWeights:
 class EpisodeSpec:
     max_path_distance: float = 50.0
     max_pitch_deg: float = 80.0
+    #: divergence bounds: the episode fails ("divergence") when |u|, |v| or |w| exceeds
+    #: max_speed (m/s) or |q| or |r| exceeds max_rate (rad/s).  The vehicle's top speed
+    #: under full thrust is ~7 m/s, the bundled scenarios stay below 5 m/s and 1 rad/s.
+    max_speed: float = 20.0
+    max_rate: float = 10.0
     #: cost charged per remaining step when an episode terminates by failure, so that
     #: ending an episode early never pays off
     failure_penalty: float = 100.0
@@ -693,6 +698,8 @@ _REWARD_SPEC: _Spec = {f.name: (_nonneg, f.default) for f in dataclasses.fields(
 _EPISODE_SPEC: _Spec = {
     "max_path_distance": (_pos, 50.0),
     "max_pitch_deg": (lambda v, f: _num(v, f, gt=0.0, le=90.0), 80.0),
+    "max_speed": (_pos, 20.0),
+    "max_rate": (_pos, 10.0),
     "failure_penalty": (_nonneg, 100.0),
 }
 _SIM_SPEC: _Spec = {

@@ -18,6 +18,7 @@ from uuv_marl.control import layout as L
 from uuv_marl.graph import CommGraph
 from uuv_marl.kernel import (  # noqa: F401  (FAILURES, F_* are re-exported)
     F_DISTANCE,
+    F_DIVERGENCE,
     F_END,
     F_NONFINITE,
     F_OK,
@@ -125,6 +126,8 @@ class BatchSim:
         # per-step process constants and preallocated random-number buffers
         self.max_dist = float(sc.episode.max_path_distance)
         self._max_pitch = float(self.max_pitch)
+        self.max_speed = float(sc.episode.max_speed)
+        self.max_rate = float(sc.episode.max_rate)
         cu = d.current
         self._use_gm = bool(cu.enabled and cu.gm_sigma > 0)
         self._gm_c1 = float(self.dt / cu.gm_tau) if self._use_gm else 0.0
@@ -256,7 +259,7 @@ class BatchSim:
         code = np.zeros((self.B, self.N), dtype=np.int64)
         failure_codes(
             self.eta, self.nu, self.diag, self.ctrl, self.bank.tau_max, self.max_dist,
-            self._max_pitch, code,
+            self._max_pitch, self.max_speed, self.max_rate, code,
         )  # fmt: skip
         return code
 

@@ -12,7 +12,15 @@ import numpy as np
 from numba import prange
 
 from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, vehicle_observation
-from uuv_marl.envs.reward import EXTRA_NAMES, N_TERMS, TERM_NAMES, vehicle_reward, weight_vector
+from uuv_marl.envs.reward import (
+    EXTRA_NAMES,
+    N_TERMS,
+    REWARD_BOUND,
+    TERM_NAMES,
+    failure_penalty,
+    vehicle_reward,
+    weight_vector,
+)
 from uuv_marl.kernel import (
     compile_twins,
     env_apply,
@@ -25,7 +33,7 @@ from uuv_marl.residual import MODES, TAU_MAX
 from uuv_marl.scenario import Scenario, load_scenario
 from uuv_marl.sim import F_OK, FAILURES, BatchSim
 
-__all__ = ["BatchEnv", "FAILURES", "OBS_DIM", "TERM_NAMES", "EXTRA_NAMES"]
+__all__ = ["BatchEnv", "FAILURES", "OBS_DIM", "TERM_NAMES", "EXTRA_NAMES", "REWARD_BOUND"]
 
 
 def _env_step_impl(
@@ -33,7 +41,7 @@ def _env_step_impl(
     use_noise, sigma, cur, cur_mean, gm, gm_z, gm_c1, gm_c2, use_gm, hist, drop, dropout, act,
     use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out, t, steps,
     do_proc, do_apply, do_control, active, env_on, obs_on, w, inv_tau_max, path_tau_max, max_dist,
-    max_pitch, n_steps, penalty, reward, terms, extra, ep_cost, ep_energy, failure,
+    max_pitch, max_speed, max_rate, n_steps, penalty, reward, terms, extra, ep_cost, ep_energy, failure,
     terminated, truncated, obs,
 ):  # fmt: skip
     """The whole env step in one compiled call, per ``active`` environment b:
@@ -71,18 +79,16 @@ def _env_step_impl(
                     ep_cost[b, i, k] -= terms[b, i, k]
                 ep_energy[b, i] += extra[b, i, 0]
                 code = failure_code(
-                    eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], max_dist, max_pitch
-                )
+                    eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], max_dist, max_pitch,
+                    max_speed, max_rate,
+                )  # fmt: skip
                 failure[b, i] = code
                 if code != F_OK:
                     term = True
             terminated[b] = term
             truncated[b] = steps[b] >= n_steps and not term
             if term:
-                remaining = n_steps - steps[b]
-                if remaining < 0:
-                    remaining = 0
-                pen = penalty * (remaining + 1)
+                pen = failure_penalty(penalty, n_steps - steps[b])
                 for i in range(N):
                     reward[b, i] -= pen
         if obs_on:
@@ -103,9 +109,12 @@ class BatchEnv:
     ``mode``: "residual" (τ = clip(τ_ref + α a⊙τ_max)), "direct" (τ = clip(a⊙τ_max)) or
     "reference" (actions ignored, the analytic law alone).  Actions outside [−1, 1] are
     clipped.  An environment's episode ends for all its vehicles at once: ``terminated``
-    when any vehicle fails (non-finite state, |θ| ≥ max pitch, distance to its virtual
-    target above the bound, or the target past the path's end), ``truncated`` at the
-    scenario duration.  A failure costs ``episode.failure_penalty`` per remaining step.
+    when any vehicle fails (``FAILURES``: non-finite state, divergence — a body velocity
+    above ``episode.max_speed`` or rate above ``episode.max_rate`` —, |θ| ≥ max pitch,
+    distance to its virtual target above the bound, or the target past the path's end),
+    ``truncated`` at the scenario duration.  A failure costs ``episode.failure_penalty``
+    per remaining step (capped, :func:`~uuv_marl.envs.reward.failure_penalty`).  Every
+    reward satisfies ``|reward| <= REWARD_BOUND`` (1e7, :mod:`uuv_marl.envs.reward`).
     """
 
     def __init__(
@@ -149,7 +158,8 @@ class BatchEnv:
         self._kern = pick(_ENV_STEP, B)
         self._envargs = (
             np.ascontiguousarray(self.w, dtype=np.float64), 1.0 / s.tau_max, s.bank.tau_max,
-            s.max_dist, s._max_pitch, int(self.n_steps), self.failure_penalty, self.reward,
+            s.max_dist, s._max_pitch, s.max_speed, s.max_rate, int(self.n_steps),
+            self.failure_penalty, self.reward,
             self.terms, self.extra, self.ep_cost, self.ep_energy, self.failure,
             self.terminated, self.truncated,
         )  # fmt: skip

@@ -31,7 +31,7 @@ from uuv_marl.envs.parallel import (
     make_viewer,
     residual_scale,
 )
-from uuv_marl.envs.reward import TERM_NAMES
+from uuv_marl.envs.reward import TERM_NAMES, failure_penalty
 from uuv_marl.residual import TAU_MAX
 from uuv_marl.scenario import Scenario, load_scenario
 from uuv_marl.sim import FAILURES
@@ -93,12 +93,12 @@ class _BatchGymEnv(gymnasium.Env):
         terminated = bool(term[0])
         pen = 0.0
         if terminated:
-            pen = -(self._penalty * (max(b.n_steps - int(b.sim.steps[0]), 0) + 1))
+            pen = -failure_penalty(self._penalty, b.n_steps - int(b.sim.steps[0]))
         if self._viewer is not None:
             self._viewer.record(b.sim.eta[0], float(b.sim.t[0]))
         if self.render_mode == "human":
             self.render()
-        rew = np.where(np.isfinite(rew[0]), rew[0], -1e12)
+        rew = rew[0].copy()  # |rew| <= REWARD_BOUND by construction (envs.reward)
         return obs[0], rew, terminated, bool(trunc[0]), tau_ref, pen
 
     def _reset_batch(self, seed, options):
@@ -158,7 +158,9 @@ class PathFollowingEnv(_BatchGymEnv, EzPickle):
         Negative weighted cost (cross-track, vertical, along-track, heading, pitch,
         coordination = 0, control effort) at the true state; on failure the remaining steps
         are charged ``episode.failure_penalty`` each.  ``info["reward_terms"]`` holds every
-        term (plus ``"failure"``), summing to the reward.
+        term (plus ``"failure"``), summing to the reward.  Bounded: |reward| ≤
+        ``uuv_marl.envs.reward.REWARD_BOUND`` = 1e7 at every step, penalty included (errors
+        clipped to ±1e3 before squaring, terms capped at 1e6, the penalty at 3e6).
 
         ## Starting State
 
@@ -167,8 +169,9 @@ class PathFollowingEnv(_BatchGymEnv, EzPickle):
 
         ## Episode End
 
-        ``terminated`` on failure (non-finite state, pitch limit, distance to the virtual
-        target, end of path; cause in ``info["failure"]``); ``truncated`` at the scenario
+        ``terminated`` on failure (non-finite state, divergence — |u|, |v|, |w| above
+        ``episode.max_speed`` or |q|, |r| above ``episode.max_rate`` —, pitch limit, distance
+        to the virtual target, end of path; cause in ``info["failure"]``); ``truncated`` at the scenario
         duration (handled by the env: registered with ``max_episode_steps=None``).
 
         ## Info
@@ -273,7 +276,8 @@ class FormationEnv(_BatchGymEnv, EzPickle):
         ## Rewards
 
         The sum over vehicles of the per-vehicle rewards of ``parallel_env`` (including the
-        failure penalty).  ``info["reward_terms"]`` holds each term summed over vehicles,
+        failure penalty), so bounded by N · ``REWARD_BOUND`` (each vehicle's reward is within
+        ±1e7).  ``info["reward_terms"]`` holds each term summed over vehicles,
         ``info["agent_rewards"]`` (N,) and ``info["agent_reward_terms"]`` (term → (N,)) the
         per-vehicle values.
 
@@ -283,8 +287,8 @@ class FormationEnv(_BatchGymEnv, EzPickle):
 
         ## Episode End
 
-        ``terminated`` when any vehicle fails (``info["failure"]``, e.g.
-        ``"pitch_limit (uuv_2)"``; ``info["failures"]`` per vehicle); ``truncated`` at the
+        ``terminated`` when any vehicle fails (the causes of ``parallel_env``, including
+        ``"divergence"``; ``info["failure"]``, e.g. ``"pitch_limit (uuv_2)"``; ``info["failures"]`` per vehicle); ``truncated`` at the
         scenario duration (handled by the env: registered with ``max_episode_steps=None``).
 
         ## Info

@@ -28,7 +28,7 @@ from pettingzoo import ParallelEnv
 from uuv_marl.envs import observation as _obs_mod
 from uuv_marl.envs.batch import BatchEnv
 from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
-from uuv_marl.envs.reward import TERM_NAMES
+from uuv_marl.envs.reward import REWARD_BOUND, TERM_NAMES, failure_penalty
 from uuv_marl.residual import TAU_MAX
 from uuv_marl.scenario import Scenario, load_scenario
 from uuv_marl.sim import FAILURES
@@ -139,6 +139,11 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         ``info[agent]["reward_terms"]`` holds every weighted term (Gymnasium-MuJoCo style) plus
         ``"failure"``; they sum to the reward.
 
+        Every reward is bounded: ``|reward| <= uuv_marl.envs.reward.REWARD_BOUND`` = 1e7 at
+        every step, failure penalty included (float32-safe with a wide margin).  Errors are
+        clipped to ±1e3 before squaring, each weighted term is capped at 1e6 and the failure
+        penalty at 3e6 (7 · 1e6 + 3e6 = 1e7); none of the caps binds in a healthy episode.
+
         ## Starting State
 
         The scenario's initial states (the paper's §5 values for ``paper_v0``), perturbed
@@ -149,9 +154,13 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
 
         All agents end together (``agents`` becomes empty):
 
-        - ``terminated`` when any vehicle fails: non-finite state, |θ| ≥ ``max_pitch_deg``,
-          distance to its virtual target > ``max_path_distance``, or its target past the end of
-          its path.  ``info[agent]["failure"]`` names the cause (``""`` if none), with
+        - ``terminated`` when any vehicle fails (``uuv_marl.sim.FAILURES``):
+          ``"non_finite_state"``; ``"divergence"``, a body velocity |u|, |v| or |w| above
+          ``episode.max_speed`` (20 m/s) or a rate |q| or |r| above ``episode.max_rate``
+          (10 rad/s) — the vehicle tops out near 7.5 m/s, so this catches a blowing-up
+          integration before it overflows; ``"pitch_limit"``, |θ| ≥ ``max_pitch_deg``;
+          ``"path_distance"``, distance to its virtual target > ``max_path_distance``; or
+          ``"path_end"``, its target past the end of its path.  ``info[agent]["failure"]`` names the cause (``""`` if none), with
           ``" (uuv_k)"`` appended when another vehicle ``uuv_k`` caused it;
         - ``truncated`` after ``duration / dt`` steps (override with ``duration=...``).
 
@@ -319,12 +328,13 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         extra = b.extra[0].tolist()
         if done_t:
             fails = failure_strings(b, names)
-            pen = -(self._penalty * (max(b.n_steps - int(b.sim.steps[0]), 0) + 1))
+            pen = -failure_penalty(self._penalty, b.n_steps - int(b.sim.steps[0]))
         else:
             fails = self._no_fail
             pen = 0.0
-        if not math.isfinite(sum(r)):  # defensive: rewards are never NaN/inf
-            r = [x if math.isfinite(x) else -1e12 for x in r]
+        if not (-REWARD_BOUND <= min(r) and max(r) <= REWARD_BOUND):
+            # unreachable: the reward kernel bounds every reward by construction
+            raise RuntimeError(f"reward outside ±{REWARD_BOUND:g}: {r}")
         observations = {}
         rewards = {}
         infos = {}

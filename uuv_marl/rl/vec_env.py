@@ -19,7 +19,8 @@ Observation Space
 
 Rewards
     Per vehicle, the negative weighted cost of :mod:`uuv_marl.envs.reward`; a failure
-    additionally costs ``episode.failure_penalty`` per remaining step.
+    additionally costs ``episode.failure_penalty`` per remaining step; |reward| ≤
+    ``REWARD_BOUND`` = 1e7 (:mod:`uuv_marl.envs.reward`) before training-only shaping.
 
 Training-only shaping
     ``action_penalty`` w > 0 subtracts w·Σ a_j² (clipped action) from each vehicle's
