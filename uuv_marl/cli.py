@@ -21,8 +21,8 @@ and register it in :data:`COMMANDS` (or call :func:`register_command` before :fu
 
     Command("train", "train a residual RL agent", "uuv_marl.train:add_parser")
 
-Handlers signal bad user input by raising :class:`CLIError` (or the package's
-``ScenarioError`` / ``PathSpecError`` / ``GraphError``, or ``FileNotFoundError``): :func:`main`
+Handlers signal bad user input by raising :class:`CLIError` (or any other
+:class:`uuv_marl.errors.UUVMarlError` such as ``ScenarioError``, or ``FileNotFoundError``): :func:`main`
 prints a one-line ``uuv-marl: error: ...`` to stderr and returns exit status 2, no traceback.
 """
 
@@ -36,13 +36,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from uuv_marl.errors import CLIError, UUVMarlError
+
 __all__ = ["CLIError", "Command", "COMMANDS", "register_command", "build_parser", "main"]
 
 PROG = "uuv-marl"
-
-
-class CLIError(Exception):
-    """Bad command-line input; reported as a one-line message with exit status 2."""
 
 
 @dataclass(frozen=True)
@@ -93,16 +91,8 @@ def register_command(name: str, help: str, target: str) -> None:
     COMMANDS.append(cmd)
 
 
-_USER_ERROR_NAMES = ("ScenarioError", "PathSpecError", "GraphError")
-
-
 def _is_user_error(exc: BaseException) -> bool:
-    if isinstance(exc, (CLIError, FileNotFoundError)):
-        return True
-    return any(
-        cls.__name__ in _USER_ERROR_NAMES and cls.__module__.startswith("uuv_marl")
-        for cls in type(exc).__mro__
-    )
+    return isinstance(exc, (UUVMarlError, FileNotFoundError))
 
 
 def _load_target(target: str) -> Callable[..., argparse.ArgumentParser]:

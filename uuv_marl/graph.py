@@ -13,9 +13,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order
 
-
-class GraphError(ValueError):
-    """Invalid communication graph."""
+from uuv_marl.errors import GraphError
 
 
 class CommGraph:
@@ -24,11 +22,11 @@ class CommGraph:
     def __init__(self, adjacency):
         A = np.asarray(adjacency, dtype=np.float64)
         if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] < 1:
-            raise GraphError(f"adjacency: must be a square n×n matrix, got shape {A.shape}")
+            raise GraphError("adjacency", f"must be a square n×n matrix, got shape {A.shape}")
         if not np.all((A == 0) | (A == 1)):
-            raise GraphError("adjacency: entries must be 0 or 1")
+            raise GraphError("adjacency", "entries must be 0 or 1")
         if np.any(np.diag(A) != 0):
-            raise GraphError("adjacency: diagonal must be 0 (no self-loops)")
+            raise GraphError("adjacency", "diagonal must be 0 (no self-loops)")
         n = A.shape[0]
         self.A = A
         self.n = n
@@ -37,8 +35,9 @@ class CommGraph:
             lonely = np.nonzero(self.degree == 0)[0]
             if lonely.size:
                 raise GraphError(
-                    "adjacency: vehicles " + ", ".join(map(str, lonely)) + " have no neighbours "
-                    "(zero in-degree), so D⁻¹ is undefined"
+                    "adjacency",
+                    "vehicles " + ", ".join(map(str, lonely)) + " have no neighbours "
+                    "(zero in-degree), so D⁻¹ is undefined",
                 )
             self._check_strongly_connected()
 
@@ -50,7 +49,7 @@ class CommGraph:
         for i, nb in enumerate(neighbours):
             for j in nb:
                 if not 0 <= int(j) < n:
-                    raise GraphError(f"neighbours[{i}]: index {j} out of range 0..{n - 1}")
+                    raise GraphError(f"neighbours[{i}]", f"index {j} out of range 0..{n - 1}")
                 A[i, int(j)] = 1.0
         return cls(A)
 
@@ -75,8 +74,8 @@ class CommGraph:
                     + ", ".join(map(str, no_send))
                 )
             raise GraphError(
-                "adjacency: graph is not strongly connected (unreachable vehicles): "
-                + "; ".join(parts)
+                "adjacency",
+                "graph is not strongly connected (unreachable vehicles): " + "; ".join(parts),
             )
 
     @property

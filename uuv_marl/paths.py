@@ -21,17 +21,11 @@ import numpy as np
 from numba import njit
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly, make_smoothing_spline
 
+from uuv_marl.errors import PathSpecError  # noqa: F401  (re-exported: its old home)
+
 KIND_POLY = 0
 KIND_ARC = 1
 MAX_DEG = 5  # number of polynomial coefficients (degree ≤ 4)
-
-
-class PathSpecError(ValueError):
-    """Bad path specification; ``field`` names the offending key."""
-
-    def __init__(self, field: str, message: str):
-        super().__init__(f"{field}: {message}")
-        self.field = field
 
 
 # --------------------------------------------------------------------------- kernels
@@ -549,7 +543,7 @@ def make_path(spec: Mapping, field: str = "path") -> Path:
         raise PathSpecError(f"{field}.{e.args[0]}", "missing required key") from None
     except PathSpecError as e:
         if e.field.startswith("path.") and field != "path":
-            raise PathSpecError(field + e.field[4:], str(e).split(": ", 1)[1]) from None
+            raise PathSpecError(field + e.field[4:], e.detail) from None
         raise
 
 

@@ -27,7 +27,10 @@ may be ``None`` (``controller.rate_cap``, ``controller.v_min``, ``controller.v_m
 episode).
 
 Conventions (DESIGN.md §1): NED, z down; angles in radians unless the key says ``_deg``.
-Graph connectivity is checked in :mod:`uuv_marl.graph`, not here.
+The communication graph is validated at load by :class:`uuv_marl.graph.CommGraph` (in-degree,
+strong connectivity): a bad one raises :class:`~uuv_marl.errors.GraphError` (a
+``ScenarioError``) naming ``coordination.adjacency`` / ``coordination.neighbours``, with the
+same message an env would give.
 """
 
 from __future__ import annotations
@@ -43,6 +46,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from uuv_marl.errors import GraphError, ScenarioError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -76,14 +81,6 @@ __all__ = [
 ]
 
 PARAM_SETS = ("completed", "paper-literal")
-
-
-class ScenarioError(ValueError):
-    """Invalid scenario. ``field`` is the dotted path of the offending entry."""
-
-    def __init__(self, field: str, message: str):
-        self.field = field
-        super().__init__(f"{field}: {message}" if field else message)
 
 
 # --------------------------------------------------------------------------------------
@@ -641,7 +638,18 @@ def _parse_coordination(raw: Any, n: int) -> Coordination:
                     raise ScenarioError(f"{f}[{i}][{k}]", "a vehicle cannot be its own neighbour")
                 adj[i][jj] = 1.0
         adj = [tuple(r) for r in adj]
+    _check_graph(adj, f)
     return Coordination(v_D=v_D, K=K, adjacency=tuple(tuple(r) for r in adj))
+
+
+def _check_graph(adj, fld: str) -> None:
+    """The graph checks of :class:`uuv_marl.graph.CommGraph`, reported under ``fld``."""
+    from uuv_marl.graph import CommGraph  # numpy / scipy: only when a scenario is built
+
+    try:
+        CommGraph(adj)
+    except GraphError as exc:
+        raise GraphError(fld, exc.detail) from None
 
 
 _DISTURBANCE_SPECS: dict[str, tuple[type, _Spec]] = {

@@ -527,7 +527,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uuv_marl.cli import CLIError
+    from uuv_marl.errors import CLIError
 
     if args.timesteps is not None and args.timesteps < 1:
         raise CLIError(f"--timesteps must be >= 1, got {args.timesteps}")

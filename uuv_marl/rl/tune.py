@@ -172,7 +172,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uuv_marl.cli import CLIError
+    from uuv_marl.errors import CLIError
     from uuv_marl.scenario import load_scenario
 
     if args.budget < 1 or args.episodes < 1:
