@@ -39,6 +39,7 @@ import platform
 import subprocess
 import sys
 import time
+import warnings
 from typing import Any
 
 SIZES = (1, 64, 1024, 4096)
@@ -237,12 +238,16 @@ def bench_ppo_share(quick: bool) -> dict[str, Any]:
 
     scenario = "paper_disturbed_v0"
     hp: dict[str, Any] = {}
-    try:  # the project's PPO hyperparameters, as `uuv-marl train` uses them
-        from uuv_marl.rl import train as T
+    # the project's bundled PPO hyperparameters, as `uuv-marl train` uses them (never cwd)
+    from uuv_marl.rl import agent_files as AF
+    from uuv_marl.rl import train as T
 
-        hp = T.load_hyperparams(os.path.join(T.DEFAULT_HP_DIR, "ppo.yml"), scenario)
-    except Exception as exc:  # pragma: no cover - depends on the rl module
-        _log(f"ppo: could not load agents/hyperparams/ppo.yml ({exc}); using SB3 defaults")
+    hp_file = AF.bundled_dir() / "hyperparams" / "ppo.yml"
+    if hp_file.is_file():
+        hp = T.load_hyperparams(str(hp_file), scenario)
+    else:
+        warnings.warn(f"bench: {hp_file} not found; PPO uses SB3 defaults", stacklevel=1)
+        _log(f"ppo: {hp_file} not found; using SB3 defaults")
     B = int(hp.get("n_envs", 16))
     n_steps = 32 if quick else int(hp.get("n_steps", 256))
     batch_size = int(hp.get("batch_size", 4096))

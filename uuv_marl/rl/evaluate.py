@@ -187,9 +187,11 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
     used in eval mode) and ``config.json`` (algo, alpha, mode)."""
     import pickle
 
+    from uuv_marl.rl import agent_files as AF
+
     if os.path.isdir(path):
         d = path
-        zips = [os.path.join(d, f) for f in ("best_model.zip", "model.zip")]
+        zips = [os.path.join(d, f) for f in (AF.BEST_MODEL, AF.MODEL)]
         zips = [z for z in zips if os.path.exists(z)]
         if not zips:
             raise FileNotFoundError(f"no best_model.zip or model.zip in {d}")
@@ -199,14 +201,14 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
             raise FileNotFoundError(f"agent not found: {path}")
         zpath, d = path, os.path.dirname(path)
     cfg: dict = {}
-    if os.path.exists(os.path.join(d, "config.json")):
-        with open(os.path.join(d, "config.json")) as f:
+    if os.path.exists(os.path.join(d, AF.CONFIG)):
+        with open(os.path.join(d, AF.CONFIG)) as f:
             cfg = json.load(f)
     algo = cfg.get("algo") or ("sac" if "sac" in os.path.basename(d).lower() else "ppo")
     model = _algo_class(algo).load(zpath, device="cpu")
     vn = None
     base = os.path.splitext(zpath)[0]
-    for cand in (base + "_vecnormalize.pkl", os.path.join(d, "vecnormalize.pkl")):
+    for cand in (base + "_" + AF.VECNORMALIZE, os.path.join(d, AF.VECNORMALIZE)):
         if os.path.exists(cand):
             with open(cand, "rb") as f:
                 vn = pickle.load(f)
@@ -338,9 +340,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "evaluate",
         help="compare the analytic law, its tuned variant and RL agents on the same seeds",
         description=(
-            "Run the paper-gain analytic law, analytic_tuned (if agents/tuned/<scenario>.json "
-            "or --tuned exists), the residual agent and optionally a direct agent on the same "
-            "seeds seed0 … seed0+episodes−1; print a table, write JSON and plots."
+            "Run the paper-gain analytic law, analytic_tuned (gains from --tuned, else the "
+            "file recorded in the agent directory, else the bundled "
+            "agents/tuned/<scenario>.json), the residual agent and optionally a direct agent "
+            "on the same seeds seed0 … seed0+episodes−1; print a table, write JSON and plots."
         ),
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -370,18 +373,21 @@ def _run(args: argparse.Namespace) -> int:
             raise CLIError(f"--duration must be > 0, got {args.duration:g}")
         sc = sc.replace(**{"sim.duration": float(args.duration)})
     seeds = list(range(args.seed0, args.seed0 + args.episodes))
-    tuned_path = args.tuned or os.path.join("agents", "tuned", f"{sc.name}.json")
+    from uuv_marl.rl.agent_files import tuned_gains_file
+
     if args.tuned and not os.path.exists(args.tuned):
         raise CLIError(f"--tuned: file not found: {args.tuned}")
+    # --tuned, else the file the agent directory records, else the bundled one (never cwd)
+    tuned_path = tuned_gains_file(sc.name, args.tuned, args.agent)
     policies: dict[str, dict] = {}
     meta: dict[str, Any] = {}
     t0 = time.time()
     print(f"{sc.name}: {len(seeds)} episodes, seeds {seeds[0]}…{seeds[-1]}", file=sys.stderr)
     policies["analytic"] = run_episodes(sc, seeds, None, traces=True)
-    if os.path.exists(tuned_path):
-        g = load_tuned_gains(sc, tuned_path)
+    if tuned_path is not None:
+        g = load_tuned_gains(sc, str(tuned_path))
         policies["analytic_tuned"] = run_episodes(sc, seeds, None, gains=g, traces=True)
-        meta["tuned_file"] = tuned_path
+        meta["tuned_file"] = str(tuned_path)
     for name, path, mode in (
         ("residual", args.agent, "residual"),
         ("direct", args.direct_agent, "direct"),

@@ -5,7 +5,9 @@ as B·N SB3 sub-environments (:class:`~uuv_marl.rl.vec_env.UUVVecEnv`).  Observa
 rewards are normalised with ``VecNormalize``; the statistics are saved beside every model
 (``vecnormalize.pkl``, ``best_model_vecnormalize.pkl``, checkpoint ``*_vecnormalize_*``).
 
-Hyperparameters come from ``agents/hyperparams/<algo>.yml`` in the rl-zoo style: a
+Hyperparameters come from ``--hyperparams FILE`` or the bundled
+``agents/hyperparams/<algo>.yml`` (package data, :mod:`uuv_marl.rl.agent_files`; never
+the working directory), in the rl-zoo style: a
 ``default:`` block updated by the block named after the scenario.  Project keys (not
 passed to SB3): ``n_timesteps``, ``n_envs``, ``policy``, ``alpha``, ``mode``,
 ``normalize`` (bool or VecNormalize kwargs), ``critic_warmup_steps``, ``eval_freq``,
@@ -33,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from uuv_marl.rl import agent_files as AF
+
 __all__ = ["add_parser", "load_hyperparams", "linear_schedule", "train"]
 
 PROJECT_KEYS = (
@@ -51,7 +55,6 @@ PROJECT_KEYS = (
     "base_gains",
     "action_penalty",
 )
-DEFAULT_HP_DIR = os.path.join("agents", "hyperparams")
 
 
 def linear_schedule(initial: float):
@@ -94,12 +97,12 @@ def load_hyperparams(path: str, scenario: str) -> dict[str, Any]:
 def _vecnormalize_for(ckpt: str) -> str | None:
     """The VecNormalize file saved beside a model zip by this module or CheckpointCallback."""
     d, base = os.path.split(os.path.splitext(ckpt)[0])
-    cands = [os.path.join(d, base + "_vecnormalize.pkl")]
+    cands = [os.path.join(d, base + "_" + AF.VECNORMALIZE)]
     if base.endswith("_steps") and "_" in base:
         prefix, _, rest = base.rpartition("_")  # rl_model_1000_steps -> rl_model_1000, steps
         prefix, _, steps = prefix.rpartition("_")
         cands.append(os.path.join(d, f"{prefix}_vecnormalize_{steps}_steps.pkl"))
-    cands.append(os.path.join(d, "vecnormalize.pkl"))
+    cands.append(os.path.join(d, AF.VECNORMALIZE))
     for c in cands:
         if os.path.exists(c):
             return c
@@ -255,10 +258,10 @@ def _callbacks():
             if new_best:
                 self.best_cost = m["mean_cost"]
                 self.best_step = int(self.num_timesteps)
-                model.save(os.path.join(self.out, "best_model.zip"))
+                model.save(os.path.join(self.out, AF.BEST_MODEL))
                 if vn is not None:
-                    vn.save(os.path.join(self.out, "best_model_vecnormalize.pkl"))
-            with open(os.path.join(self.out, "evaluations.json"), "w") as f:
+                    vn.save(os.path.join(self.out, AF.BEST_VECNORMALIZE))
+            with open(os.path.join(self.out, AF.EVALUATIONS), "w") as f:
                 json.dump({"analytic": _summary(a), "history": self.history}, f, indent=1)
             if self.verbose:
                 print(
@@ -322,7 +325,7 @@ def train(
     if algo not in algos:
         raise ValueError(f"algo: unknown {algo!r}; allowed: {sorted(algos)}")
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-    hp_path = hyperparams or os.path.join(DEFAULT_HP_DIR, f"{algo}.yml")
+    hp_path = str(hyperparams or AF.hyperparams_file(algo))
     if not os.path.exists(hp_path):
         raise FileNotFoundError(f"hyperparameter file not found: {hp_path}")
     hp = load_hyperparams(hp_path, sc.name)
@@ -362,7 +365,7 @@ def train(
         hp_used["base_gains"] = base_gains
     os.makedirs(out, exist_ok=True)
     if gains_data is not None:
-        with open(os.path.join(out, "base_gains.json"), "w") as f:
+        with open(os.path.join(out, AF.BASE_GAINS), "w") as f:
             json.dump(gains_data, f, indent=1)
     torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)))
 
@@ -427,10 +430,10 @@ def train(
         tb_log_name=f"{algo}_{sc.name}",
     )
     wall = time.time() - t0
-    model.save(os.path.join(out, "model.zip"))
+    model.save(os.path.join(out, AF.MODEL))
     vn = model.get_vec_normalize_env()
     if vn is not None:
-        vn.save(os.path.join(out, "vecnormalize.pkl"))
+        vn.save(os.path.join(out, AF.VECNORMALIZE))
     steps = model.num_timesteps - steps0
     cfg = {
         "command": command,
@@ -458,11 +461,12 @@ def train(
             "best_timesteps": ev.best_step,
             "history": ev.history,
         },
-        "base_gains": "base_gains.json" if gains_data is not None else None,
+        "base_gains": AF.BASE_GAINS if gains_data is not None else None,
         "base_gains_values": gains_data.get("gains") if gains_data else None,
         "shared_policy": "one policy shared by all vehicles (B*N sub-environments)",
     }
-    with open(os.path.join(out, "config.json"), "w") as f:
+    cfg["tuned_gains"] = {sc.name: AF.record_tuned_gains(out, sc.name)}
+    with open(os.path.join(out, AF.CONFIG), "w") as f:
         json.dump(cfg, f, indent=1)
     env.close()
     return cfg
@@ -574,7 +578,7 @@ def _hp_with(args, scenario) -> str:
     import yaml
 
     name = scenario if isinstance(scenario, str) else scenario.name
-    src = args.hyperparams or os.path.join(DEFAULT_HP_DIR, f"{args.algo}.yml")
+    src = args.hyperparams or AF.hyperparams_file(args.algo)
     hp = load_hyperparams(src, name)
     if args.eval_freq is not None:
         hp["eval_freq"] = args.eval_freq

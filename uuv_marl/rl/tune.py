@@ -185,7 +185,9 @@ def _run(args: argparse.Namespace) -> int:
     if args.duration is not None:
         sc = sc.replace(**{"sim.duration": float(args.duration)})
     res = tune(sc, args.budget, args.seed0, args.episodes, args.search_seed, not args.no_progress)
-    out = args.out or os.path.join("agents", "tuned", f"{sc.name}.json")
+    from uuv_marl.rl.agent_files import bundled_tuned_file
+
+    out = args.out or str(bundled_tuned_file(sc.name))  # where evaluate looks (never cwd)
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     with open(out, "w") as f:
         json.dump(res, f, indent=1)
