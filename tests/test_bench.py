@@ -4,7 +4,11 @@ speed is measured by the bench itself, not by the tests)."""
 from __future__ import annotations
 
 import json
+import sys
 
+import pytest
+
+from uuv_marl import bench
 from uuv_marl.cli import main
 
 TOP_KEYS = (
@@ -51,10 +55,45 @@ def test_bench_quick_json(tmp_path, capsys):
         ("mpe2_env_steps_per_s", "ratio_vs_mpe2", "mpe2"),
         ("vmas_agent_steps_per_s", "ratio_vs_vmas", "vmas"),
     ):
-        if rep[theirs] is None:
-            assert rep[ratio] is None and pkg in rep["note"]
+        if bench._installed(pkg):
+            assert rep[theirs] > 0 and rep[ratio] > 0, pkg
         else:
-            assert rep[theirs] > 0 and rep[ratio] > 0
+            assert rep[theirs] is None and rep[ratio] is None and pkg in rep["note"]
+    if bench._installed("mpe2"):
+        assert rep["config"]["mpe2_env"] in bench.MPE2_SPREAD
     s = rep["spread"]["parallel_env_steps_per_s"]
     assert s["min"] <= s["median"] <= s["max"]
     assert "parallel env" in capsys.readouterr().out
+
+
+needs_mpe2 = pytest.mark.skipif(not bench._installed("mpe2"), reason="mpe2 not installed")
+
+
+@needs_mpe2
+def test_mpe2_spread_v4_and_v3_names(monkeypatch):
+    env, name = bench.mpe2_spread_env()
+    assert name in bench.MPE2_SPREAD and len(env.possible_agents) == bench.N_AGENTS
+    import importlib
+
+    real = importlib.import_module(f"mpe2.{name}")
+    # an mpe2 that only has the old name
+    monkeypatch.setitem(sys.modules, "mpe2.simple_spread_v4", None)
+    monkeypatch.setitem(sys.modules, "mpe2.simple_spread_v3", real)
+    assert bench.mpe2_spread_env()[1] == "simple_spread_v3"
+
+
+@needs_mpe2
+def test_bench_fails_loudly_when_installed_extra_cannot_run(monkeypatch, capsys):
+    for name in bench.MPE2_SPREAD:
+        monkeypatch.setitem(sys.modules, f"mpe2.{name}", None)
+    with pytest.raises(bench.BenchError, match="has none of simple_spread_v4"):
+        bench.mpe2_spread_env()
+    assert main(["bench", "--quick", "--repeats", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "mpe2" in err and "simple_spread_v4" in err and "Traceback" not in err
+
+
+def test_missing_extra_is_null_not_error(monkeypatch):
+    monkeypatch.setattr(bench, "_installed", lambda pkg: False)
+    assert bench.mpe2_spread_env() is None
+    assert bench.vmas_spread_env(2) is None

@@ -22,10 +22,13 @@ Keys of the JSON report (``--json OUT``):
   updates; the VecEnv is warmed up first so the one-off kernel load is not counted);
 - ``first_reset_s``: wall time of a fresh ``python -c "import uuv_marl;
   env = uuv_marl.parallel_env(); env.reset(seed=0)"`` (warm numba cache);
-- ``mpe2_env_steps_per_s`` (MPE2 ``simple_spread_v3``, N=5, parallel API) and
-  ``vmas_agent_steps_per_s`` (VMAS ``simple_spread``, 5 agents, 4096 envs, CPU), measured
-  in the same run when the ``bench`` extra is installed, with ``ratio_vs_mpe2`` and
-  ``ratio_vs_vmas``; null (and said so) when it is not.
+- ``mpe2_env_steps_per_s`` (MPE2 ``simple_spread_v4``, or ``_v3`` before mpe2 1.2, N=5,
+  parallel API; the module used is ``config.mpe2_env``) and ``vmas_agent_steps_per_s``
+  (VMAS ``simple_spread``, 5 agents, 4096 envs, CPU), measured in the same run when the
+  ``bench`` extra is installed, with ``ratio_vs_mpe2`` and ``ratio_vs_vmas``; null (and
+  said so in ``note``) when a package is not installed.  If it is installed but the
+  comparison cannot run (a renamed module, a changed API), ``bench`` fails with exit
+  status 2 and the reason instead of reporting null.
 
 ``--quick`` uses small sizes and short loops (for tests and smoke checks).
 """
@@ -41,6 +44,8 @@ import sys
 import time
 import warnings
 from typing import Any
+
+from uuv_marl.errors import CLIError
 
 SIZES = (1, 64, 1024, 4096)
 QUICK_SIZES = (1, 16)
@@ -327,15 +332,58 @@ def bench_first_reset(repeats: int) -> list[float]:
 
 
 # --------------------------------------------------------------------------- baselines
+class BenchError(CLIError):
+    """The bench extra is installed but a comparison cannot run (reported, exit status 2)."""
+
+
+#: MPE2 module names of simple_spread, newest first (mpe2 1.2 renamed v3 to v4).
+MPE2_SPREAD = ("simple_spread_v4", "simple_spread_v3")
+
+
+def _installed(pkg: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec(pkg) is not None
+
+
+def mpe2_spread_env():
+    """MPE2 ``simple_spread`` (N=5, discrete, parallel API) and its module name; None if
+    mpe2 is not installed; :class:`BenchError` if it is but the env cannot be built."""
+    import importlib
+
+    if not _installed("mpe2"):
+        return None
+    for name in MPE2_SPREAD:
+        try:
+            mod = importlib.import_module(f"mpe2.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"mpe2.{name}":
+                raise BenchError(
+                    f"mpe2 {_version('mpe2')}: importing {name} failed: {exc}"
+                ) from exc
+            continue
+        try:
+            env = mod.parallel_env(N=N_AGENTS, max_cycles=10**9, continuous_actions=False)
+            env.reset(seed=0)
+        except Exception as exc:
+            raise BenchError(
+                f"mpe2 {_version('mpe2')}: cannot build {name}.parallel_env(N={N_AGENTS}): "
+                f"{type(exc).__name__}: {exc}"
+            ) from exc
+        return env, name
+    raise BenchError(
+        f"mpe2 {_version('mpe2')} is installed but has none of {', '.join(MPE2_SPREAD)} "
+        "(supported: mpe2 >= 0.0.1, < 2)"
+    )
+
+
 def bench_mpe2(repeats: int, min_time: float) -> list[float] | None:
-    try:
-        from mpe2 import simple_spread_v3
-    except ImportError:
+    made = mpe2_spread_env()
+    if made is None:
         return None
     import numpy as np
 
-    env = simple_spread_v3.parallel_env(N=N_AGENTS, max_cycles=10**9, continuous_actions=False)
-    env.reset(seed=0)
+    env = made[0]
     rng = np.random.default_rng(0)
     acts = [{a: int(rng.integers(0, 5)) for a in env.possible_agents} for _ in range(64)]
 
@@ -349,21 +397,37 @@ def bench_mpe2(repeats: int, min_time: float) -> list[float] | None:
     return _rate(step, 1.0, repeats, min_time)
 
 
-def bench_vmas(num_envs: int, repeats: int, min_time: float) -> list[float] | None:
-    try:
-        import torch
-        import vmas
-    except ImportError:
+def vmas_spread_env(num_envs: int):
+    """VMAS ``simple_spread`` (5 agents, ``num_envs``, CPU); None if vmas is not installed;
+    :class:`BenchError` if it is but the env cannot be built."""
+    if not _installed("vmas"):
         return None
-    env = vmas.make_env(
-        scenario="simple_spread",
-        num_envs=num_envs,
-        device="cpu",
-        continuous_actions=True,
-        n_agents=N_AGENTS,
-        seed=0,
-    )
-    env.reset()
+    try:
+        import vmas
+
+        env = vmas.make_env(
+            scenario="simple_spread",
+            num_envs=num_envs,
+            device="cpu",
+            continuous_actions=True,
+            n_agents=N_AGENTS,
+            seed=0,
+        )
+        env.reset()
+    except Exception as exc:
+        raise BenchError(
+            f"vmas {_version('vmas')}: cannot build simple_spread ({num_envs} envs): "
+            f"{type(exc).__name__}: {exc}"
+        ) from exc
+    return env
+
+
+def bench_vmas(num_envs: int, repeats: int, min_time: float) -> list[float] | None:
+    env = vmas_spread_env(num_envs)
+    if env is None:
+        return None
+    import torch
+
     g = torch.Generator().manual_seed(0)
     acts = [
         [torch.rand((num_envs, 2), generator=g) * 2.0 - 1.0 for _ in range(N_AGENTS)]
@@ -404,6 +468,10 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
         },
     }
     spread: dict[str, Any] = {}
+    # preflight: an installed bench extra that cannot run fails now, not after the bench
+    made = mpe2_spread_env()
+    rep["config"]["mpe2_env"] = None if made is None else made[1]
+    vmas_spread_env(2)
 
     _log("PettingZoo parallel env (paper_v0, residual, dict API) ...")
     s = _stats(bench_parallel_env(R, t_rep))
@@ -448,7 +516,7 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
 
     missing = []
     for pkg, key, what, run, fmt in (
-        ("mpe2", "mpe2_env_steps_per_s", "MPE2 simple_spread_v3 (N=5)",
+        ("mpe2", "mpe2_env_steps_per_s", f"MPE2 {rep['config']['mpe2_env']} (N=5)",
          lambda: bench_mpe2(R, t_rep), "{:.0f} env-steps/s"),
         ("vmas", "vmas_agent_steps_per_s", f"VMAS simple_spread (5 agents, {vmas_envs} envs, CPU)",
          lambda: bench_vmas(vmas_envs, R, t_rep), "{:.3g} agent-steps/s"),
