@@ -367,7 +367,9 @@ def train(
     if gains_data is not None:
         with open(os.path.join(out, AF.BASE_GAINS), "w") as f:
             json.dump(gains_data, f, indent=1)
-    torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)))
+    from uuv_marl.rl import torch_threads
+
+    torch.set_num_threads(torch_threads(max(1, min(2, os.cpu_count() or 1))))
 
     action_penalty = float(hp.get("action_penalty", 0.0))
     hp_used["action_penalty"] = action_penalty
