@@ -39,6 +39,11 @@ RENDER_MODES = ("human", "rgb_array")
 #: Extra entry of ``info["reward_terms"]``: the failure penalty charged on the last step.
 FAILURE_TERM = "failure"
 INFO_TERM_NAMES = (*TERM_NAMES, FAILURE_TERM)
+#: Flat numeric info keys of reset() and step() (beside the nested ones of step()).
+FLAT_INFO_KEYS = (
+    *(f"reward_{t}" for t in INFO_TERM_NAMES),
+    "tau_0", "tau_1", "tau_2", "tau_ref_0", "tau_ref_1", "tau_ref_2", "failure_code",
+)  # fmt: skip
 
 
 def _obs_table() -> str:
@@ -78,6 +83,14 @@ def failure_strings(batch: BatchEnv, names) -> list[str]:
         return [""] * len(codes)
     other = f"{FAILURES[codes[first]]} ({names[first]})"
     return [FAILURES[c] if c else other for c in codes]
+
+
+def failure_codes_of(batch: BatchEnv) -> list[int]:
+    """Per-agent numeric failure code (index into ``FAILURES``) of environment 0: its own
+    cause, or the first failing vehicle's when another vehicle ended the episode."""
+    codes = batch.failure[0].tolist()
+    first = next((c for c in codes if c), 0)
+    return [c if c else first for c in codes]
 
 
 def make_viewer(batch: BatchEnv, render_mode: str, names):
@@ -162,14 +175,21 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
           ``"path_distance"``, distance to its virtual target > ``max_path_distance``; or
           ``"path_end"``, its target past the end of its path.  ``info[agent]["failure"]`` names the cause (``""`` if none), with
           ``" (uuv_k)"`` appended when another vehicle ``uuv_k`` caused it;
-        - ``truncated`` after ``duration / dt`` steps (override with ``duration=...``).
+        - ``truncated`` after ``duration / dt`` steps (override with ``duration=...``), or
+          after ``max_cycles`` steps if that is given (PettingZoo convention).
 
         ## Info
 
         ``step`` returns per agent ``reward_terms`` (dict term → float), ``tau_ref`` (the
         reference control composed this step), ``residual`` (α·a⊙τ_max actually added, a⊙τ_max
         in direct mode, zeros in reference mode), ``tau`` (applied control), ``energy_J``,
-        ``saturated`` and ``failure``.  ``reset`` returns empty info dicts.
+        ``saturated`` and ``failure``.  Both ``reset`` and ``step`` also return flat numeric
+        keys (``FLAT_INFO_KEYS``, for loggers and vectorising wrappers that need scalars):
+        ``reward_<term>`` for every term of ``reward_terms`` (0 at reset), ``tau_0..2`` (the
+        applied control; 0 at reset), ``tau_ref_0..2`` (the reference control composed this
+        step; at reset the one the first step will compose) and ``failure_code`` (the
+        index of the cause in ``uuv_marl.sim.FAILURES``, 0 if none; the first failing
+        vehicle's cause when another vehicle ended the episode).
 
         ## Arguments
 
@@ -179,7 +199,8 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         ``alpha`` — residual scale α; ``controller`` — reference law, ``"paper"`` | ``"pid"``;
         ``tau_max`` — action scale; ``**overrides`` — dotted scenario overrides
         (``duration=60``, ``disturbances__noise__enabled=True``, see
-        :meth:`~uuv_marl.scenario.Scenario.replace`).
+        :meth:`~uuv_marl.scenario.Scenario.replace`); ``max_cycles`` — truncate after this
+        many steps (``None``: the scenario duration).
 
         ## Version History
 
@@ -201,12 +222,19 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         alpha: float = 1.0,
         controller: str = "paper",
         tau_max=TAU_MAX,
+        max_cycles: int | None = None,
         **overrides,
     ):
         EzPickle.__init__(
-            self, scenario, mode, render_mode, alpha, controller, tau_max, **overrides
+            self, scenario, mode, render_mode, alpha, controller, tau_max, max_cycles, **overrides
         )
         self.render_mode = check_render_mode(render_mode)
+        if max_cycles is not None and (
+            isinstance(max_cycles, bool) or not isinstance(max_cycles, (int, np.integer))
+            or max_cycles < 1
+        ):  # fmt: skip
+            raise ValueError(f"max_cycles: must be None or an integer >= 1, got {max_cycles!r}")
+        self.max_cycles = None if max_cycles is None else int(max_cycles)
         sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
         self.batch = BatchEnv(sc, 1, mode, alpha, controller, tau_max, **overrides)
         self.scenario = self.batch.scenario
@@ -232,6 +260,10 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         self._viewer = None
         self._needs_reset = True
         self._no_fail = ("",) * n
+        self._no_code = (0,) * n
+        # flat numeric info keys (reset values; see the class docstring, "Info")
+        self._zero_flat = dict.fromkeys(FLAT_INFO_KEYS, 0.0)
+        self._zero_flat["failure_code"] = 0
 
     # ------------------------------------------------------------------ spaces
     def observation_space(self, agent):
@@ -266,7 +298,13 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
             self._viewer.reset(self.batch.sim.eta[0], 0.0)
         o32 = obs[0].astype(np.float32)
         names = self._names
-        return {names[i]: o32[i] for i in range(self.n_agents)}, {a: {} for a in names}
+        tr = self.batch.sim.tau_ref[0].tolist()
+        infos = {}
+        for i in range(self.n_agents):
+            info = dict(self._zero_flat)
+            info["tau_ref_0"], info["tau_ref_1"], info["tau_ref_2"] = tr[i]
+            infos[names[i]] = info
+        return {names[i]: o32[i] for i in range(self.n_agents)}, infos
 
     def _actions_array(self, actions) -> np.ndarray:
         names = self._names
@@ -322,15 +360,21 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         r = rew[0].tolist()
         done_t = bool(term[0])
         done_f = bool(trunc[0])
+        if self.max_cycles is not None and not done_t and int(b.sim.steps[0]) >= self.max_cycles:
+            done_f = True
         residual = self._scale * b.action[0]
         tau = b.sim.tau[0].copy()
+        tau_l = tau.tolist()
+        tr_l = tau_ref.tolist()
         terms = b.terms[0].tolist()
         extra = b.extra[0].tolist()
         if done_t:
             fails = failure_strings(b, names)
+            codes = failure_codes_of(b)
             pen = -failure_penalty(self._penalty, b.n_steps - int(b.sim.steps[0]))
         else:
             fails = self._no_fail
+            codes = self._no_code
             pen = 0.0
         if not (-REWARD_BOUND <= min(r) and max(r) <= REWARD_BOUND):
             # unreachable: the reward kernel bounds every reward by construction
@@ -361,6 +405,21 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
                 "energy_J": e[0],
                 "saturated": e[1] > 0.0,
                 "failure": fails[i],
+                "reward_cross_track": t[0],
+                "reward_vertical": t[1],
+                "reward_along_track": t[2],
+                "reward_heading": t[3],
+                "reward_pitch": t[4],
+                "reward_coordination": t[5],
+                "reward_energy": t[6],
+                "reward_failure": pen,
+                "tau_0": tau_l[i][0],
+                "tau_1": tau_l[i][1],
+                "tau_2": tau_l[i][2],
+                "tau_ref_0": tr_l[i][0],
+                "tau_ref_1": tr_l[i][1],
+                "tau_ref_2": tr_l[i][2],
+                "failure_code": codes[i],
             }
         terminations = dict.fromkeys(names, done_t)
         truncations = dict.fromkeys(names, done_f)
