@@ -191,3 +191,21 @@ def test_bad_action_raises_value_error(name):
         env.step(acts)
     acts["uuv_2"] = np.zeros(3)
     env.step(acts)  # the env still works after the refused step
+
+
+def test_huge_finite_actions_are_clipped_not_refused():
+    """±1.7e308 is finite, although the sum of several overflows to inf."""
+    import gymnasium as gym
+
+    big = np.finfo(np.float64).max
+    env = uuv_marl.parallel_env("paper_v0", mode="direct")
+    env.reset(seed=0)
+    _, rew, _, _, info = env.step({a: np.array([big, -big, big]) for a in env.agents})
+    assert info["uuv_0"]["residual"].tolist() == (env.batch.sim.tau_max * [1, -1, 1]).tolist()
+    check_rewards(list(rew.values()))
+    for name, shape in (("uuv_marl/PathFollowing-v0", (3,)), ("uuv_marl/Formation-v0", (15,))):
+        genv = gym.make(name, scenario="paper_v0", mode="direct")
+        genv.reset(seed=0)
+        genv.step(np.full(shape, big))
+        with pytest.raises(ValueError, match="not finite"):
+            genv.step(np.full(shape, np.nan))

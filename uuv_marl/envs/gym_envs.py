@@ -230,7 +230,8 @@ class PathFollowingEnv(_BatchGymEnv, EzPickle):
             raise ValueError(f"action for {self._name} is not numeric: {exc}") from None
         if a.shape != (3,):
             raise ValueError(f"action for {self._name} must have shape (3,), got {a.shape}")
-        if not math.isfinite(a.sum()):
+        if not math.isfinite(a.sum()) and not np.isfinite(a).all():  # (a sum of huge
+            # finite entries may overflow: only then look at every entry)
             raise ValueError(f"action for {self._name} is not finite: {a.tolist()}")
         obs, rew, terminated, truncated, tau_ref, pen = self._step_batch(a[None])
         b = self.batch
@@ -345,9 +346,10 @@ class FormationEnv(_BatchGymEnv, EzPickle):
                 f"got {a.shape}"
             )
         a = a.reshape(n, 3)
-        if not math.isfinite(a.sum()):
+        if not math.isfinite(a.sum()):  # non-finite entries, or an overflowing sum
             bad = [self._names[i] for i in np.nonzero(~np.isfinite(a).all(axis=1))[0]]
-            raise ValueError(f"action for {', '.join(bad)} is not finite")
+            if bad:
+                raise ValueError(f"action for {', '.join(bad)} is not finite")
         obs, rew, terminated, truncated, tau_ref, pen = self._step_batch(a)
         b = self.batch
         terms = b.terms[0].T.copy()  # (7, N)

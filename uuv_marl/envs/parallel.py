@@ -316,9 +316,9 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
             arr is None
             or arr.shape != (self.n_agents, 3)
             or len(actions) != self.n_agents
-            or not math.isfinite(arr.sum())
+            or not math.isfinite(arr.sum())  # (may also overflow for huge finite actions)
         ):
-            self._bad_actions(actions)
+            self._bad_actions(actions)  # raises unless all is well after all
         return arr
 
     def _bad_actions(self, actions) -> None:
@@ -341,7 +341,7 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
                 raise ValueError(f"action for agent {a!r} must have shape (3,), got {x.shape}")
             if not np.isfinite(x).all():
                 raise ValueError(f"action for agent {a!r} is not finite: {x.tolist()}")
-        raise ValueError("invalid actions")  # pragma: no cover
+        # every action is valid: only the fast path's float64 sum overflowed
 
     def step(self, actions):
         """Advance all vehicles by one step of ``dt``; returns the five PettingZoo dicts.
