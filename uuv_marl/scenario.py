@@ -17,7 +17,7 @@ TOML layout::
     [coordination]   v_D, K, adjacency (n x n of 0/1) or neighbours (lists of 0-based indices)
     [disturbances.limits|noise|current|mismatch|comm|init]
     [reward]         weights, all >= 0
-    [episode]        max_path_distance, max_pitch_deg, failure_penalty
+    [episode]        max_path_distance, max_pitch_deg, max_speed, max_rate, failure_penalty
     [[vehicles]]     eta0 = [x, y, z, theta, psi], nu0 = [u, v, w, q, r], s0, path_scale,
                      path = { kind = "...", ... }
 
@@ -27,7 +27,10 @@ may be ``None`` (``controller.rate_cap``, ``controller.v_min``, ``controller.v_m
 episode).
 
 Conventions (docs/model.md, Conventions): NED, z down; angles in radians unless the key says ``_deg``.
-Graph connectivity is checked in :mod:`uuv_marl.graph`, not here.
+The communication graph is validated at load by :class:`uuv_marl.graph.CommGraph` (in-degree,
+strong connectivity): a bad one raises :class:`~uuv_marl.errors.GraphError` (a
+``ScenarioError``) naming ``coordination.adjacency`` / ``coordination.neighbours``, with the
+same message an env would give.
 """
 
 from __future__ import annotations
@@ -43,6 +46,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from uuv_marl.errors import GraphError, ScenarioError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -77,14 +82,6 @@ __all__ = [
 ]
 
 PARAM_SETS = ("completed", "paper-literal")
-
-
-class ScenarioError(ValueError):
-    """Invalid scenario. ``field`` is the dotted path of the offending entry."""
-
-    def __init__(self, field: str, message: str):
-        self.field = field
-        super().__init__(f"{field}: {message}" if field else message)
 
 
 # --------------------------------------------------------------------------------------
@@ -226,6 +223,11 @@ class RewardWeights:
 class EpisodeSpec:
     max_path_distance: float = 50.0
     max_pitch_deg: float = 80.0
+    #: divergence bounds: the episode fails ("divergence") when |u|, |v| or |w| exceeds
+    #: max_speed (m/s) or |q| or |r| exceeds max_rate (rad/s).  The vehicle's top speed
+    #: under full thrust is ~7 m/s, the bundled scenarios stay below 5 m/s and 1 rad/s.
+    max_speed: float = 20.0
+    max_rate: float = 10.0
     #: cost charged per remaining step when an episode terminates by failure, so that
     #: ending an episode early never pays off
     failure_penalty: float = 100.0
@@ -637,7 +639,18 @@ def _parse_coordination(raw: Any, n: int) -> Coordination:
                     raise ScenarioError(f"{f}[{i}][{k}]", "a vehicle cannot be its own neighbour")
                 adj[i][jj] = 1.0
         adj = [tuple(r) for r in adj]
+    _check_graph(adj, f)
     return Coordination(v_D=v_D, K=K, adjacency=tuple(tuple(r) for r in adj))
+
+
+def _check_graph(adj, fld: str) -> None:
+    """The graph checks of :class:`uuv_marl.graph.CommGraph`, reported under ``fld``."""
+    from uuv_marl.graph import CommGraph  # numpy / scipy: only when a scenario is built
+
+    try:
+        CommGraph(adj)
+    except GraphError as exc:
+        raise GraphError(fld, exc.detail) from None
 
 
 _DISTURBANCE_SPECS: dict[str, tuple[type, _Spec]] = {
@@ -694,6 +707,8 @@ _REWARD_SPEC: _Spec = {f.name: (_nonneg, f.default) for f in dataclasses.fields(
 _EPISODE_SPEC: _Spec = {
     "max_path_distance": (_pos, 50.0),
     "max_pitch_deg": (lambda v, f: _num(v, f, gt=0.0, le=90.0), 80.0),
+    "max_speed": (_pos, 20.0),
+    "max_rate": (_pos, 10.0),
     "failure_penalty": (_nonneg, 100.0),
 }
 _SIM_SPEC: _Spec = {

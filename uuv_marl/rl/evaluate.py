@@ -64,9 +64,11 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
     used in eval mode) and ``config.json`` (algo, alpha, mode)."""
     import pickle
 
+    from uuv_marl.rl import agent_files as AF
+
     if os.path.isdir(path):
         d = path
-        zips = [os.path.join(d, f) for f in ("best_model.zip", "model.zip")]
+        zips = [os.path.join(d, f) for f in (AF.BEST_MODEL, AF.MODEL)]
         zips = [z for z in zips if os.path.exists(z)]
         if not zips:
             raise FileNotFoundError(f"no best_model.zip or model.zip in {d}")
@@ -76,14 +78,14 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
             raise FileNotFoundError(f"agent not found: {path}")
         zpath, d = path, os.path.dirname(path)
     cfg: dict = {}
-    if os.path.exists(os.path.join(d, "config.json")):
-        with open(os.path.join(d, "config.json")) as f:
+    if os.path.exists(os.path.join(d, AF.CONFIG)):
+        with open(os.path.join(d, AF.CONFIG)) as f:
             cfg = json.load(f)
     algo = cfg.get("algo") or ("sac" if "sac" in os.path.basename(d).lower() else "ppo")
     model = _algo_class(algo).load(zpath, device="cpu")
     vn = None
     base = os.path.splitext(zpath)[0]
-    for cand in (base + "_vecnormalize.pkl", os.path.join(d, "vecnormalize.pkl")):
+    for cand in (base + "_" + AF.VECNORMALIZE, os.path.join(d, AF.VECNORMALIZE)):
         if os.path.exists(cand):
             with open(cand, "rb") as f:
                 vn = pickle.load(f)
@@ -307,7 +309,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def _load_agents(args) -> dict[str, tuple[Any, dict, str]]:
-    from uuv_marl.cli import CLIError
+    from uuv_marl.errors import CLIError
 
     agents = {}
     for name, path, mode in (
@@ -324,7 +326,7 @@ def _load_agents(args) -> dict[str, tuple[Any, dict, str]]:
 
 
 def _check_args(args) -> None:
-    from uuv_marl.cli import CLIError
+    from uuv_marl.errors import CLIError
 
     if args.episodes is not None and args.episodes < 1:
         raise CLIError(f"--episodes must be >= 1, got {args.episodes}")
@@ -353,9 +355,13 @@ def _run(args: argparse.Namespace) -> int:
         sc = sc.replace(**{"sim.duration": float(args.duration)})
     seed0 = 1000 if args.seed0 is None else args.seed0
     seeds = list(range(seed0, seed0 + (args.episodes or 20)))
-    tuned_path = args.tuned or os.path.join("agents", "tuned", f"{sc.name}.json")
+    from uuv_marl.rl.agent_files import tuned_gains_file
+
+    # --tuned, else the file the agent directory records, else the bundled one (never cwd)
+    tuned_file = tuned_gains_file(sc.name, args.tuned, args.agent)
+    tuned_path = None if tuned_file is None else str(tuned_file)
     tuned = None
-    if os.path.exists(tuned_path):
+    if tuned_path is not None:
         with open(tuned_path) as f:
             tuned = json.load(f)
     agents = _load_agents(args)
@@ -376,7 +382,7 @@ def _run(args: argparse.Namespace) -> int:
 def _run_suite(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
-    from uuv_marl.cli import CLIError
+    from uuv_marl.errors import CLIError
     from uuv_marl.rl.suite import format_summary, load_suite, summarize
 
     suite = load_suite(args.suite)

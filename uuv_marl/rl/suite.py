@@ -107,12 +107,18 @@ class Suite:
         return out
 
     def tuned_path(self) -> str:
-        """The tuned-gains file: as given if it exists (cwd-relative), else relative to the
-        repository root (the directory above the package)."""
-        if os.path.isabs(self.tuned) or os.path.exists(self.tuned):
+        """The tuned-gains file, never resolved against the cwd: an absolute path as given;
+        ``agents/tuned/<name>.json`` through the bundled agent data
+        (:func:`uuv_marl.rl.agent_files.bundled_tuned_file`); any other relative path
+        against the repository root (the directory above the package)."""
+        from uuv_marl.rl.agent_files import bundled_tuned_file
+
+        if os.path.isabs(self.tuned):
             return self.tuned
-        root = Path(__file__).resolve().parents[2]
-        return str(root / self.tuned)
+        parts = Path(self.tuned).parts
+        if len(parts) == 3 and parts[:2] == ("agents", "tuned"):
+            return str(bundled_tuned_file(Path(parts[2]).stem))
+        return str(Path(__file__).resolve().parents[2] / self.tuned)
 
 
 def _suite_dirs() -> list[Path]:

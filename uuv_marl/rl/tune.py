@@ -384,7 +384,7 @@ def _storage_url(arg: str | None, out: str) -> str | None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from uuv_marl.cli import CLIError
+    from uuv_marl.errors import CLIError
     from uuv_marl.scenario import load_scenario
 
     for name in ("budget", "episodes", "batches", "scenarios"):
@@ -423,7 +423,9 @@ def _run(args: argparse.Namespace) -> int:
             seed0=args.seed0,
             duration=args.duration,
         )
-    out = args.out or os.path.join("agents", "tuned", f"{label}.json")
+    from uuv_marl.rl.agent_files import bundled_tuned_file
+
+    out = args.out or str(bundled_tuned_file(label))  # where evaluate looks (never cwd)
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     storage = _storage_url(args.storage, out)
     try:
