@@ -11,6 +11,7 @@ Gymnasium (registered on import)::
     import gymnasium as gym
     env = gym.make("uuv_marl/PathFollowing-v0", scenario="paper_v0", vehicle=0)
     env = gym.make("uuv_marl/Formation-v0", scenario="paper_v0")
+    envs = gym.make_vec("uuv_marl/VehicleVector-v0", num_envs=5 * 64)  # B·N vehicles
 
 Everything except the Gymnasium registration is imported lazily, so ``import uuv_marl``
 stays light (no numba, matplotlib or simulator until used).
@@ -46,6 +47,8 @@ __all__ = ["__version__", *_WHERE, *_SUBMODULES]
 
 #: Gymnasium ids registered by ``import uuv_marl``.
 GYM_IDS = ("uuv_marl/PathFollowing-v0", "uuv_marl/Formation-v0")
+#: Gymnasium vector id (``gymnasium.make_vec`` only: B·N vehicles as sub-environments).
+GYM_VECTOR_ID = "uuv_marl/VehicleVector-v0"
 
 
 def _register_gym_envs() -> None:
@@ -59,6 +62,13 @@ def _register_gym_envs() -> None:
         if env_id not in gymnasium.registry:
             # truncation at the scenario duration is done by the env itself
             gymnasium.register(id=env_id, entry_point=entry_point, max_episode_steps=None)
+    if GYM_VECTOR_ID not in gymnasium.registry:
+        gymnasium.register(
+            id=GYM_VECTOR_ID,
+            entry_point=None,
+            vector_entry_point="uuv_marl.envs.vector:make_vehicle_vector_env",
+            max_episode_steps=None,
+        )
 
 
 _register_gym_envs()

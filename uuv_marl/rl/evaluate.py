@@ -184,9 +184,19 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
     """Load an agent directory (or model zip) → (deterministic policy fn, its config).
 
     The directory holds ``best_model.zip`` or ``model.zip``, ``vecnormalize.pkl`` (optional;
-    used in eval mode) and ``config.json`` (algo, alpha, mode)."""
+    used in eval mode) and ``config.json`` (algo, alpha, mode).  A directory whose
+    ``config.json`` has ``"agent_kind": "rllib"`` is an RLlib agent (``uuv-marl train
+    --backend rllib``), loaded by :func:`uuv_marl.integrations.rllib.load_agent`."""
     import pickle
 
+    rllib_cfg = os.path.join(path, "config.json")
+    if os.path.isdir(path) and os.path.exists(rllib_cfg):
+        with open(rllib_cfg) as f:
+            c = json.load(f)
+        if c.get("agent_kind") == "rllib":  # RLlib checkpoints (uuv_marl.integrations.rllib)
+            from uuv_marl.integrations.rllib import load_agent as load_rllib_agent
+
+            return load_rllib_agent(path, c)
     if os.path.isdir(path):
         d = path
         zips = [os.path.join(d, f) for f in ("best_model.zip", "model.zip")]

@@ -522,6 +522,19 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--eval-freq", type=int, default=None, help="override eval_freq")
     p.add_argument("--eval-episodes", type=int, default=None, help="override eval_episodes")
     p.add_argument("--no-progress", action="store_true")
+    g = p.add_argument_group(
+        "RLlib backend (--backend rllib; needs pip install 'uuv-marl[rllib]')",
+        "PPO on Ray RLlib's new API stack; see uuv_marl.integrations.rllib",
+    )
+    g.add_argument("--backend", choices=("sb3", "rllib"), default="sb3", help="default sb3")
+    g.add_argument("--address", metavar="ADDR", default=None,
+                   help="join this Ray cluster ('auto' or host:port); default: a local Ray "
+                   "on 127.0.0.1, shut down at the end")  # fmt: skip
+    g.add_argument("--num-env-runners", type=int, default=0, metavar="K",
+                   help="remote env runners (0: sample in the driver)")  # fmt: skip
+    g.add_argument("--per-agent-policies", action="store_true",
+                   help="one policy per vehicle (RLlib multi-agent over the PettingZoo env) "
+                   "instead of one shared policy over the batched vector env")  # fmt: skip
     p.set_defaults(handler=_run)
     return p
 
@@ -533,6 +546,10 @@ def _run(args: argparse.Namespace) -> int:
         raise CLIError(f"--timesteps must be >= 1, got {args.timesteps}")
     if args.n_envs is not None and args.n_envs < 1:
         raise CLIError(f"--n-envs must be >= 1, got {args.n_envs}")
+    if args.backend == "rllib":
+        from uuv_marl.integrations.rllib import run_cli
+
+        return run_cli(args)
     scenario = args.scenario
     if args.duration is not None:
         if not args.duration > 0:
