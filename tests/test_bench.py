@@ -18,6 +18,9 @@ TOP_KEYS = (
     "vmas_agent_steps_per_s",
     "ratio_vs_mpe2",
     "ratio_vs_vmas",
+    "rllib_naive_agent_steps_per_s",
+    "rllib_batched_agent_steps_per_s",
+    "ratio_rllib_batched_vs_naive",
     "machine",
     "config",
     "spread",
@@ -55,6 +58,21 @@ def test_bench_quick_json(tmp_path, capsys):
             assert rep[ratio] is None and pkg in rep["note"]
         else:
             assert rep[theirs] > 0 and rep[ratio] > 0
+    # RLlib sampling (rllib extra): measured side by side, else null and said so
+    if rep["ratio_rllib_batched_vs_naive"] is None:
+        assert rep["rllib_naive_agent_steps_per_s"] is None
+        assert rep["rllib_batched_agent_steps_per_s"] is None
+        assert "ray[rllib] not installed" in rep["note"]
+    else:
+        naive, batched = (
+            rep["rllib_naive_agent_steps_per_s"],
+            rep["rllib_batched_agent_steps_per_s"],
+        )
+        assert naive > 0 and batched > 0
+        q = rep["spread"]["ratio_rllib_batched_vs_naive"]
+        assert q["min"] <= rep["ratio_rllib_batched_vs_naive"] <= q["max"]
+        assert q["n"] == rep["config"]["repeats"]
+    assert "rllib_batched_vs_naive" in rep["targets"]
     s = rep["spread"]["parallel_env_steps_per_s"]
     assert s["min"] <= s["median"] <= s["max"]
     assert "parallel env" in capsys.readouterr().out

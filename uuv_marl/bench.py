@@ -27,6 +27,15 @@ Keys of the JSON report (``--json OUT``):
   in the same run when the ``bench`` extra is installed, with ``ratio_vs_mpe2`` and
   ``ratio_vs_vmas``; null (and said so) when it is not.
 
+- ``rllib_naive_agent_steps_per_s`` / ``rllib_batched_agent_steps_per_s`` (vehicle-steps/s)
+  and ``ratio_rllib_batched_vs_naive`` (median of per-repeat ratios): sampling throughput
+  through Ray RLlib's env runners (PPO module, exploration on, built in this process, no
+  Ray cluster), timed in alternating repeats with the same number of environments
+  (``RLLIB_ENVS``, paper_v0): the naive path (RLlib's multi-agent runner over
+  ``ParallelPettingZooEnv(uuv_marl.parallel_env())`` copies) vs the batched path (the
+  single-agent runner over one :class:`uuv_marl.envs.vector.VehicleVectorEnv`); details
+  under ``"rllib"``.  Null (and said so in ``note``) when the ``rllib`` extra is missing.
+
 ``--quick`` uses small sizes and short loops (for tests and smoke checks).
 """
 
@@ -46,6 +55,8 @@ QUICK_SIZES = (1, 16)
 VMAS_ENVS = 4096
 QUICK_VMAS_ENVS = 16
 N_AGENTS = 5
+RLLIB_ENVS = 16
+QUICK_RLLIB_ENVS = 2
 
 #: Performance targets checked in the report's ``targets`` section.
 TARGETS = {
@@ -54,6 +65,7 @@ TARGETS = {
     "ratio_vs_rk4_ceiling": 0.30,
     "ppo_env_share": 0.05,
     "first_reset_s": 3.0,
+    "ratio_rllib_batched_vs_naive": 5.0,
 }
 
 
@@ -136,7 +148,7 @@ def machine_info() -> dict[str, Any]:
         "numba_threads": numba.config.NUMBA_NUM_THREADS,
         "OMP_WAIT_POLICY": os.environ.get("OMP_WAIT_POLICY"),
     }
-    for pkg in ("numpy", "torch", "stable-baselines3", "pettingzoo", "mpe2", "vmas"):
+    for pkg in ("numpy", "torch", "stable-baselines3", "pettingzoo", "mpe2", "vmas", "ray"):
         info[pkg] = _version(pkg)
     try:
         info["load_average_1min"] = os.getloadavg()[0]
@@ -373,6 +385,47 @@ def bench_vmas(num_envs: int, repeats: int, min_time: float) -> list[float] | No
     return _rate(step, float(num_envs * N_AGENTS), repeats, min_time)
 
 
+# --------------------------------------------------------------------------- RLlib
+def bench_rllib(quick: bool, repeats: int) -> dict[str, Any] | None:
+    """RLlib sampling, naive vs batched (:func:`uuv_marl.integrations.rllib.bench_sampling`);
+    None when ray[rllib] is not installed."""
+    from uuv_marl.integrations.rllib import bench_sampling
+
+    return bench_sampling(
+        "paper_v0",
+        n_envs=QUICK_RLLIB_ENVS if quick else RLLIB_ENVS,
+        repeats=repeats,
+        min_time=0.3 if quick else 3.0,
+        steps_per_call=8 if quick else 32,
+    )
+
+
+def _rllib_keys(rep: dict, spread: dict, quick: bool, R: int) -> str | None:
+    """Fill the ``rllib_*`` keys; returns a note when the extra is missing."""
+    _log("RLlib env runners: naive ParallelPettingZooEnv vs batched VehicleVectorEnv ...")
+    r = bench_rllib(quick, R)
+    keys = (
+        "rllib_naive_agent_steps_per_s",
+        "rllib_batched_agent_steps_per_s",
+        "ratio_rllib_batched_vs_naive",
+    )
+    if r is None:
+        for k in keys:
+            rep[k] = None
+        rep["rllib"] = None
+        return "ray[rllib] not installed (pip install 'uuv-marl[rllib]'): the rllib_* keys are null"
+    for k, vals in zip(keys, (r["naive_rates"], r["batched_rates"], r["ratios"]), strict=True):
+        st = _stats(vals)
+        rep[k] = st["median"]
+        spread[k] = st
+    rep["rllib"] = {k: v for k, v in r.items() if not k.endswith(("_rates", "ratios"))}
+    _log(
+        f"  naive {rep[keys[0]]:.0f}, batched {rep[keys[1]]:.0f} vehicle-steps/s "
+        f"(ratio {rep[keys[2]]:.2f})"
+    )
+    return None
+
+
 # --------------------------------------------------------------------------- driver
 def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]:
     """Run every measurement; returns the report dict (see module docstring)."""
@@ -458,11 +511,17 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
         rep[key] = st["median"]
         spread[key] = st
         _log("  " + fmt.format(st["median"]))
+    notes = []
     if missing:
-        msg = (
+        notes.append(
             f"{' and '.join(missing)} not installed (pip install 'uuv-marl[bench]'): "
             "the corresponding ratios are null"
         )
+    rllib_note = _rllib_keys(rep, spread, quick, R)  # RLlib (the rllib extra)
+    if rllib_note:
+        notes.append(rllib_note)
+    if notes:
+        msg = "; ".join(notes)
         _log(msg)
         rep["note"] = msg
     mp = rep["mpe2_env_steps_per_s"]
@@ -492,6 +551,9 @@ def _targets(rep: dict, big: str) -> dict[str, Any]:
         ),
         "ppo_env_share": entry(rep["ppo_env_share"], TARGETS["ppo_env_share"], higher=False),
         "first_reset_s": entry(rep["first_reset_s"], TARGETS["first_reset_s"], higher=False),
+        "rllib_batched_vs_naive": entry(
+            rep["ratio_rllib_batched_vs_naive"], TARGETS["ratio_rllib_batched_vs_naive"]
+        ),
     }
 
 
@@ -517,6 +579,9 @@ def _summary(rep: dict) -> str:
         f"{f(rep['vmas_agent_steps_per_s'])} agent-steps/s; "
         f"ratio {f(rep['ratio_vs_vmas'], '{:.2f}')}x",
         f"PPO env share: {rep['ppo_env_share']:.1%}; first reset: {rep['first_reset_s']:.2f} s",
+        f"RLlib sampling: naive {f(rep['rllib_naive_agent_steps_per_s'], '{:.0f}')}, batched "
+        f"{f(rep['rllib_batched_agent_steps_per_s'], '{:.0f}')} vehicle-steps/s; ratio "
+        f"{f(rep['ratio_rllib_batched_vs_naive'], '{:.2f}')}x",
     ]
     for name, t in rep["targets"].items():
         met = {True: "met", False: "MISSED", None: "n/a"}[t["met"]]

@@ -344,7 +344,9 @@ def start_ray(address: str | None = None, num_cpus: int | None = None):
     if address:
         ray.init(address=address, include_dashboard=False, log_to_driver=False)
         return None
-    tmp = tempfile.mkdtemp(prefix="ray", dir="/tmp" if os.path.isdir("/tmp") else None)
+    # a short path: Ray's unix sockets live below it (the OS limits socket paths to ~107
+    # characters); tempfile.gettempdir() honours TMPDIR
+    tmp = tempfile.mkdtemp(prefix="ray")
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     ray.init(
         address="local",
@@ -434,8 +436,7 @@ def train(
         module_ids = zero_init_residual(algo, float(h["log_std_init"]))
         analytic = run_episodes(sc, seeds, None)
         print(
-            f"[rllib] eval seeds {seeds[0]}…{seeds[-1]}: analytic cost "
-            f"{analytic['mean_cost']:.4g}",
+            f"[rllib] eval seeds {seeds[0]}…{seeds[-1]}: analytic cost {analytic['mean_cost']:.4g}",
             file=sys.stderr,
         )
         history: list[dict] = []
@@ -473,7 +474,10 @@ def train(
             it += 1
             env_steps = _sampled(res)
             steps = env_steps * (N if path == "naive" else 1)
-            print(f"[rllib iter {it}] {steps} vehicle steps, {time.time() - t0:.0f} s", file=sys.stderr)
+            print(
+                f"[rllib iter {it}] {steps} vehicle steps, {time.time() - t0:.0f} s",
+                file=sys.stderr,
+            )
             if eval_freq and steps - last_eval >= eval_freq and steps < timesteps:
                 last_eval = steps
                 evaluate(steps)

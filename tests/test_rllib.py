@@ -1,0 +1,107 @@
+"""RLlib backend (uuv_marl.integrations.rllib): a real local Ray, ``uuv-marl train --backend
+rllib``, ``uuv-marl evaluate`` on the result, Ray stopped and its temp files removed.
+
+Skipped when ray[rllib] is not installed (``pip install 'uuv-marl[rllib]'``)."""
+
+import json
+import os
+import shutil
+import tempfile
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ray.rllib", reason="needs the rllib extra: pip install 'uuv-marl[rllib]'")
+
+import ray  # noqa: E402
+
+from uuv_marl.cli import main  # noqa: E402
+from uuv_marl.integrations import rllib as R  # noqa: E402
+
+SHORT = ["--scenario", "paper_v0", "--duration", "2", "--n-envs", "2", "--eval-episodes", "2"]
+
+
+@pytest.fixture
+def ray_tmp(monkeypatch):
+    """A short private temp root for Ray's session files; checked empty and removed after."""
+    root = tempfile.mkdtemp(prefix="uuvr", dir="/tmp")
+    monkeypatch.setattr(tempfile, "tempdir", root)
+    yield root
+    assert not ray.is_initialized()
+    left = os.listdir(root)
+    shutil.rmtree(root, ignore_errors=True)
+    assert left == [], f"Ray left files in its temp dir: {left}"
+
+
+def test_rejects_sb3_only_options(tmp_path, capsys):
+    rc = main(["train", "--backend", "rllib", "--algo", "sac", "--out", str(tmp_path / "a")])
+    assert rc == 2 and "--algo sac" in capsys.readouterr().err
+    rc = main(["train", "--backend", "rllib", "--num-env-runners", "-1", "--out", str(tmp_path)])
+    assert rc == 2 and "--num-env-runners" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="per_agent"):
+        R.build_config("paper_v0", path="batched", per_agent=True)
+
+
+@pytest.mark.slow
+def test_zero_residual_at_init(ray_tmp):
+    tmp = R.start_ray()
+    try:
+        assert ray.is_initialized() and tmp.startswith(ray_tmp)
+        algo = R.build_config("paper_v0", n_envs=1, overrides={"sim.duration": 1.0}).build_algo()
+        ids = R.zero_init_residual(algo, log_std_init=-1.0)
+        assert ids == ["default_policy"]
+        mods = R._learner_modules(algo)
+        pol = R.module_policy(mods, 5, per_agent=False)
+        obs = np.random.default_rng(0).uniform(-3, 3, (10, 29)).astype(np.float32)
+        assert np.array_equal(pol(obs), np.zeros((10, 3), np.float32))
+        algo.stop()
+    finally:
+        R.stop_ray(tmp)
+    assert not os.path.exists(tmp)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("per_agent", [False, True], ids=["shared", "per_agent"])
+def test_train_then_evaluate(tmp_path, ray_tmp, per_agent, capsys):
+    out = tmp_path / "agent"
+    argv = ["train", "--backend", "rllib", *SHORT, "--timesteps", "1000", "--out", str(out)]
+    if per_agent:
+        argv.append("--per-agent-policies")
+    assert main(argv) == 0
+    assert "trained" in capsys.readouterr().out
+    assert not ray.is_initialized()  # the local Ray was shut down
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["agent_kind"] == "rllib" and cfg["per_agent_policies"] is per_agent
+    assert cfg["module_ids"] == (
+        [f"uuv_{i}" for i in range(5)] if per_agent else ["default_policy"]
+    )
+    assert cfg["timesteps"] >= 1000 and cfg["iterations"] >= 1
+    assert (out / "checkpoint" / "rllib_checkpoint.json").exists()
+    assert (out / "best_checkpoint").is_dir()
+    h = cfg["eval"]["history"]
+    assert h and h[-1]["timesteps"] == cfg["timesteps"]
+    assert cfg["eval"]["best_cost"] == min(r["mean_cost"] for r in h)
+
+    js = tmp_path / "eval.json"
+    rc = main(["evaluate", "--agent", str(out), "--scenario", "paper_v0", "--duration", "2",
+               "--episodes", "2", "--json", str(js), "--no-plots"])  # fmt: skip
+    assert rc == 0
+    assert "residual" in capsys.readouterr().out
+    rep = json.loads(js.read_text())
+    pol = rep["policies"]
+    assert set(pol["residual"]) == set(pol["analytic"])  # same JSON keys as any agent
+    assert rep["residual_agent"]["algo"] == "rllib_ppo"
+    assert rep["residual_agent"]["model"].endswith("best_checkpoint")
+    assert np.isfinite(pol["residual"]["mean_cost"]) and pol["residual"]["failure_rate"] == 0.0
+    # the loaded best checkpoint is the policy that scored best_cost at training time:
+    # re-running the training's held-out seeds reproduces that cost exactly
+    from uuv_marl.rl.evaluate import run_episodes
+    from uuv_marl.scenario import load_scenario
+
+    fn, info = R.load_agent(str(out), cfg)
+    sc = load_scenario("paper_v0").replace(**{"sim.duration": 2.0})
+    m = run_episodes(sc, cfg["eval"]["seeds"], fn, mode=info["mode"], alpha=info["alpha"])
+    assert m["mean_cost"] == cfg["eval"]["best_cost"]
+    obs = np.random.default_rng(1).uniform(-2, 2, (10, 29)).astype(np.float32)
+    a = fn(obs)
+    assert a.shape == (10, 3) and np.abs(a).max() <= 1.0

@@ -1,0 +1,113 @@
+"""Gymnasium VectorEnv contract of uuv_marl.envs.vector.VehicleVectorEnv (no ray needed)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import uuv_marl
+from uuv_marl.envs.batch import BatchEnv
+from uuv_marl.envs.vector import ENV_ID, VehicleVectorEnv
+
+SHORT = {"sim.duration": 0.2}  # 4 steps at dt = 0.05
+
+
+def test_make_vec_registered_entry_point():
+    assert uuv_marl.GYM_VECTOR_ID == ENV_ID
+    envs = gym.make_vec(ENV_ID, num_envs=10, scenario="paper_v0", overrides=SHORT)
+    assert isinstance(envs, VehicleVectorEnv)
+    assert (envs.B, envs.N, envs.num_envs) == (2, 5, 10)
+    assert envs.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    obs, infos = envs.reset(seed=0)
+    assert obs.shape == (10, 29) and obs.dtype == np.float32 and infos == {}
+    assert envs.observation_space.contains(obs)
+    assert envs.single_action_space.shape == (3,)
+
+
+def test_matches_batch_env_and_next_step_autoreset():
+    v = VehicleVectorEnv("paper_v0", num_envs=10, overrides=SHORT)
+    ref = BatchEnv("paper_v0", batch_size=2, **SHORT)
+    obs, _ = v.reset(seed=3)
+    rng = np.random.default_rng(3)
+    assert np.array_equal(obs, ref.reset(rng).reshape(10, -1))
+    n = ref.n_steps
+    act = np.random.default_rng(0).uniform(-1, 1, (n, 10, 3)).astype(np.float32)
+    for t in range(n):
+        obs, rew, term, trunc, infos = v.step(act[t])
+        o2, r2, te2, tr2, _ = ref.step(rng, act[t].reshape(2, 5, 3).astype(np.float64))
+        assert np.array_equal(obs, o2.reshape(10, -1))
+        assert np.array_equal(rew, r2.reshape(-1).astype(np.float32)) and rew.dtype == np.float32
+        assert not term.any()
+        assert trunc.all() == (t == n - 1) and trunc.any() == (t == n - 1)
+    # the step that ended the episodes reports their summed costs per vehicle
+    assert infos["_episode_cost"].all() and (infos["episode_cost"] > 0).all()
+    assert (infos["failure_code"] == 0).all()
+    last = obs.copy()
+    # next step: actions ignored, envs reset, reward 0, not done, first observation
+    obs, rew, term, trunc, infos = v.step(np.full((10, 3), 0.7, np.float32))
+    assert (rew == 0).all() and not term.any() and not trunc.any() and infos == {}
+    assert np.allclose(obs[:, 28], 0.0) and not np.array_equal(obs, last)
+    assert (v.env.sim.steps == 0).all()
+    obs, rew, *_ = v.step(np.zeros((10, 3), np.float32))
+    assert np.allclose(obs[:, 28], 1.0 / n) and (rew != 0).all()
+
+
+def test_same_seed_bit_identical():
+    def run(seed):
+        v = VehicleVectorEnv("paper_disturbed_v0", num_envs=10, overrides=SHORT)
+        out = [v.reset(seed=seed)[0]]
+        for k in range(9):  # crosses an autoreset
+            a = np.full((10, 3), 0.1 * (k % 3), np.float32)
+            o, r, *_ = v.step(a)
+            out += [o, r]
+        return out
+
+    a, b, c = run(7), run(7), run(8)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not all(np.array_equal(x, y) for x, y in zip(a, c, strict=True))
+
+
+def test_termination_marks_all_vehicles_of_the_env():
+    v = VehicleVectorEnv(
+        "paper_v0", num_envs=10, mode="direct", overrides={"episode.max_pitch_deg": 0.5}
+    )
+    v.reset(seed=0)
+    for _ in range(400):
+        _, rew, term, trunc, infos = v.step(np.tile([1.0, 1.0, 0.0], (10, 1)).astype(np.float32))
+        if term.any():
+            break
+    assert term.any(), "no failure provoked"
+    tb = term.reshape(2, 5)
+    assert (tb.all(axis=1) == tb.any(axis=1)).all()  # an env's vehicles end together
+    assert not trunc[term].any()
+    assert (infos["failure_code"][infos["_failure_code"]] >= 0).all()
+    assert (infos["failure_code"][term] > 0).any()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"num_envs": 7}, "num_envs"),
+        ({"num_envs": 0}, "num_envs"),
+        ({"num_envs": True}, "num_envs"),
+        ({"mode": "bogus"}, "mode"),
+        ({"render_mode": "human"}, "render_mode"),
+    ],
+)
+def test_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        VehicleVectorEnv("paper_v0", **kwargs)
+
+
+def test_bad_actions_and_step_before_reset():
+    v = VehicleVectorEnv("paper_v0", num_envs=5)
+    with pytest.raises(RuntimeError, match="before reset"):
+        v.step(np.zeros((5, 3), np.float32))
+    v.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        v.step(np.zeros((4, 3), np.float32))
+    a = np.zeros((5, 3), np.float32)
+    a[3, 1] = np.nan
+    with pytest.raises(ValueError, match="sub-environment 3"):
+        v.step(a)
+    with pytest.raises(ValueError, match="options"):
+        v.reset(options={"alpha": 0.5})
