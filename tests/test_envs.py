@@ -353,3 +353,21 @@ def test_bad_constructor_arguments():
         uuv_marl.parallel_env(mode="bogus")
     with pytest.raises(ValueError, match="render_mode"):
         uuv_marl.parallel_env(render_mode="ansi")
+
+
+def test_max_cycles_pettingzoo_convention():
+    from pettingzoo.test import max_cycles_test
+
+    from uuv_marl import formation_v0
+
+    max_cycles_test(formation_v0)
+    env = uuv_marl.parallel_env("paper_v0", max_cycles=3)
+    env.reset(seed=0)
+    for k in range(3):
+        assert env.agents
+        _, _, term, trunc, _ = env.step({a: np.zeros(3, np.float32) for a in env.agents})
+        assert all(trunc.values()) == (k == 2) and not any(term.values())
+    assert env.agents == []
+    for bad in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="max_cycles"):
+            uuv_marl.parallel_env(max_cycles=bad)

@@ -23,12 +23,13 @@ SHORT = ["--scenario", "paper_v0", "--duration", "2", "--n-envs", "2", "--eval-e
 
 @pytest.fixture
 def ray_tmp(monkeypatch):
-    """A short private temp root for Ray's session files; checked empty and removed after."""
+    """A short private temp root for Ray's session files; checked and removed after."""
     root = tempfile.mkdtemp(prefix="uuvr", dir="/tmp")
     monkeypatch.setattr(tempfile, "tempdir", root)
     yield root
     assert not ray.is_initialized()
-    left = os.listdir(root)
+    # start_ray's session dir ("ray*") must be gone (torch may leave its own cache here)
+    left = [e for e in os.listdir(root) if e.startswith("ray")]
     shutil.rmtree(root, ignore_errors=True)
     assert left == [], f"Ray left files in its temp dir: {left}"
 

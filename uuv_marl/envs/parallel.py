@@ -153,7 +153,10 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
           distance to its virtual target > ``max_path_distance``, or its target past the end of
           its path.  ``info[agent]["failure"]`` names the cause (``""`` if none), with
           ``" (uuv_k)"`` appended when another vehicle ``uuv_k`` caused it;
-        - ``truncated`` after ``duration / dt`` steps (override with ``duration=...``).
+        - ``truncated`` after ``duration / dt`` steps (override with ``duration=...``), or
+          after ``max_cycles`` steps if that is given and smaller (PettingZoo's convention;
+          the dynamics, observations and failure penalty still refer to the scenario
+          duration).
 
         ## Info
 
@@ -168,7 +171,8 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         :class:`~uuv_marl.scenario.Scenario`; ``mode`` — ``"residual"`` | ``"direct"`` |
         ``"reference"``; ``render_mode`` — ``None`` | ``"human"`` | ``"rgb_array"``;
         ``alpha`` — residual scale α; ``controller`` — reference law, ``"paper"`` | ``"pid"``;
-        ``tau_max`` — action scale; ``**overrides`` — dotted scenario overrides
+        ``tau_max`` — action scale; ``max_cycles`` — truncate after this many steps
+        (``None``: at the scenario duration); ``**overrides`` — dotted scenario overrides
         (``duration=60``, ``disturbances__noise__enabled=True``, see
         :meth:`~uuv_marl.scenario.Scenario.replace`).
 
@@ -192,12 +196,20 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         alpha: float = 1.0,
         controller: str = "paper",
         tau_max=TAU_MAX,
+        max_cycles: int | None = None,
         **overrides,
     ):
         EzPickle.__init__(
-            self, scenario, mode, render_mode, alpha, controller, tau_max, **overrides
+            self, scenario, mode, render_mode, alpha, controller, tau_max, max_cycles, **overrides
         )
         self.render_mode = check_render_mode(render_mode)
+        if max_cycles is not None and (
+            isinstance(max_cycles, bool)
+            or not isinstance(max_cycles, (int, np.integer))
+            or max_cycles < 1
+        ):
+            raise ValueError(f"max_cycles: must be None or an integer >= 1, got {max_cycles!r}")
+        self.max_cycles = None if max_cycles is None else int(max_cycles)
         sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
         self.batch = BatchEnv(sc, 1, mode, alpha, controller, tau_max, **overrides)
         self.scenario = self.batch.scenario
@@ -313,6 +325,8 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         r = rew[0].tolist()
         done_t = bool(term[0])
         done_f = bool(trunc[0])
+        if self.max_cycles is not None and not done_t and b.sim.steps[0] >= self.max_cycles:
+            done_f = True  # PettingZoo's max_cycles: truncate after K steps
         residual = self._scale * b.action[0]
         tau = b.sim.tau[0].copy()
         terms = b.terms[0].tolist()
