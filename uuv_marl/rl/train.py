@@ -490,6 +490,10 @@ examples:
   uuv-marl train --scenario paper_disturbed_v0 --algo ppo --timesteps 2000000 \\
       --out agents/more --resume agents/paper_disturbed_ppo/checkpoints/rl_model_1000000_steps.zip
   tensorboard --logdir agents/paper_disturbed_ppo/tb
+  uuv-marl train --backend rllib --scenario paper_disturbed_v0 --timesteps 1000000 \\
+      --out agents/rllib_ppo --address auto --num-env-runners 64   # on a Ray cluster
+  (--backend rllib writes RLlib checkpoints in OUT/checkpoint and OUT/best_checkpoint and
+  OUT/config.json; `uuv-marl evaluate --agent OUT` loads them)
 """
 
 
