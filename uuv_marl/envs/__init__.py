@@ -5,6 +5,8 @@
   views (``uuv_formation_v0``), :class:`FormationParallelEnv`;
 - :class:`PathFollowingEnv` / :class:`FormationEnv` — Gymnasium envs registered as
   ``uuv_marl/PathFollowing-v0`` and ``uuv_marl/Formation-v0``;
+- :class:`VehicleVectorEnv` — Gymnasium ``VectorEnv``, B environments × N vehicles as B·N
+  sub-environments (``gymnasium.make_vec("uuv_marl/VehicleVector-v0", num_envs=...)``);
 - :class:`FormationViewer`, :func:`record_episode`, :func:`save_episode_gif` — rendering.
 """
 
@@ -20,6 +22,7 @@ _WHERE = {
     "raw_env": "parallel",
     "PathFollowingEnv": "gym_envs",
     "FormationEnv": "gym_envs",
+    "VehicleVectorEnv": "vector",
     "FormationViewer": "viewer",
     "record_episode": "viewer",
     "save_episode_gif": "viewer",
