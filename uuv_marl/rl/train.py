@@ -496,6 +496,10 @@ examples:
   uuv-marl train --scenario paper_disturbed_v0 --algo ppo --timesteps 2000000 \\
       --out agents/more --resume agents/paper_disturbed_ppo/checkpoints/rl_model_1000000_steps.zip
   tensorboard --logdir agents/paper_disturbed_ppo/tb
+  uuv-marl train --backend rllib --scenario paper_disturbed_v0 --timesteps 1000000 \\
+      --out agents/rllib_ppo --address auto --num-env-runners 64   # on a Ray cluster
+  (--backend rllib writes RLlib checkpoints in OUT/checkpoint and OUT/best_checkpoint and
+  OUT/config.json; `uuv-marl evaluate --agent OUT` loads them)
 """
 
 
@@ -528,6 +532,19 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--eval-freq", type=int, default=None, help="override eval_freq")
     p.add_argument("--eval-episodes", type=int, default=None, help="override eval_episodes")
     p.add_argument("--no-progress", action="store_true")
+    g = p.add_argument_group(
+        "RLlib backend (--backend rllib; needs pip install 'uuv-marl[rllib]')",
+        "PPO on Ray RLlib's new API stack; see uuv_marl.rl.rllib",
+    )
+    g.add_argument("--backend", choices=("sb3", "rllib"), default="sb3", help="default sb3")
+    g.add_argument("--address", metavar="ADDR", default=None,
+                   help="join this Ray cluster ('auto' or host:port); default: a local Ray "
+                   "on 127.0.0.1, shut down at the end")  # fmt: skip
+    g.add_argument("--num-env-runners", type=int, default=0, metavar="K",
+                   help="remote env runners (0: sample in the driver)")  # fmt: skip
+    g.add_argument("--per-agent-policies", action="store_true",
+                   help="one policy per vehicle (RLlib multi-agent over the PettingZoo env) "
+                   "instead of one shared policy over the batched vector env")  # fmt: skip
     p.set_defaults(handler=_run)
     return p
 
@@ -539,6 +556,10 @@ def _run(args: argparse.Namespace) -> int:
         raise CLIError(f"--timesteps must be >= 1, got {args.timesteps}")
     if args.n_envs is not None and args.n_envs < 1:
         raise CLIError(f"--n-envs must be >= 1, got {args.n_envs}")
+    if args.backend == "rllib":
+        from uuv_marl.rl.rllib import run_cli
+
+        return run_cli(args)
     scenario = args.scenario
     if args.duration is not None:
         if not args.duration > 0:
