@@ -392,9 +392,10 @@ def test_render_episode_matches_the_env_and_stops_on_failure(tmp_path):
 def test_gif_fallback_without_video_extra(tmp_path, monkeypatch):
     from PIL import Image
 
+    import uuv_marl.envs.video_writer as video_writer
     import uuv_marl.video as video
 
-    monkeypatch.setattr(video, "mp4_available", lambda: False)
+    monkeypatch.setattr(video_writer, "mp4_available", lambda: False)
     w = video.VideoWriter(tmp_path / "x.mp4", fps=10)
     assert w.path.endswith("x.gif") and "pip install 'uuv-marl[video]'" in w.message
     with w:
