@@ -202,6 +202,10 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
     if os.path.exists(os.path.join(d, "config.json")):
         with open(os.path.join(d, "config.json")) as f:
             cfg = json.load(f)
+    if (cfg.get("agent") or {}).get("kind") == "gated_residual":  # train --distribution
+        from uuv_marl.rl.gated import load_gated_agent
+
+        return load_gated_agent(d, cfg, zpath)
     algo = cfg.get("algo") or ("sac" if "sac" in os.path.basename(d).lower() else "ppo")
     model = _algo_class(algo).load(zpath, device="cpu")
     vn = None

@@ -505,7 +505,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
     p.add_argument("--timesteps", type=int, default=None, help="total agent steps")
     p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--n-envs", type=int, default=None, help="batched environments B")
+    p.add_argument(
+        "--n-envs",
+        type=int,
+        default=None,
+        help="batched environments B (with --distribution: slot_repeats, copies of the slot_vehicles list)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resume", metavar="CKPT", default=None, help="model zip to continue")
     p.add_argument("--alpha", type=float, default=None, help="residual scale α")
@@ -521,6 +526,29 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=None, help="override scenario duration, s")
     p.add_argument("--eval-freq", type=int, default=None, help="override eval_freq")
     p.add_argument("--eval-episodes", type=int, default=None, help="override eval_episodes")
+    p.add_argument(
+        "--distribution",
+        metavar="NAME",
+        default=None,
+        help="train one gated residual policy on a scenario distribution (e.g. mixed_v0; "
+        "draws from its train seed range, model selection on its select range); see "
+        "uuv_marl/rl/train_mixed.py",
+    )
+    p.add_argument(
+        "--scenarios",
+        metavar="A,B,...",
+        default=None,
+        help="like --distribution but over a fixed list of scenarios (small experiments; "
+        "selection on the same scenarios with episode seeds eval_seed0...)",
+    )
+    p.add_argument(
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="override a hyperparameter (YAML value; dotted keys for nested ones, e.g. "
+        "gate.e0_m=1.0); repeatable",
+    )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(handler=_run)
     return p
@@ -533,6 +561,8 @@ def _run(args: argparse.Namespace) -> int:
         raise CLIError(f"--timesteps must be >= 1, got {args.timesteps}")
     if args.n_envs is not None and args.n_envs < 1:
         raise CLIError(f"--n-envs must be >= 1, got {args.n_envs}")
+    if args.distribution or args.scenarios:
+        return _run_mixed(args)
     scenario = args.scenario
     if args.duration is not None:
         if not args.duration > 0:
@@ -563,6 +593,61 @@ def _run(args: argparse.Namespace) -> int:
         f"trained {cfg['timesteps_this_run']} steps in {cfg['wall_time_s']:.0f} s "
         f"({cfg['timesteps_per_s']:.0f} steps/s); best eval cost {cfg['eval']['best_cost']:.4g} "
         f"vs analytic {cfg['eval']['analytic_cost']:.4g}; wrote {args.out}"
+    )
+    return 0
+
+
+def _parse_sets(items: list[str]) -> dict:
+    """``--set a.b=1`` → {"a": {"b": 1}} (values parsed as YAML)."""
+    import yaml
+
+    from uuv_marl.cli import CLIError
+
+    out: dict = {}
+    for item in items:
+        key, sep, val = item.partition("=")
+        if not sep or not key:
+            raise CLIError(f"--set: expected KEY=VALUE, got {item!r}")
+        d = out
+        parts = key.split(".")
+        for part in parts[:-1]:
+            d = d.setdefault(part, {})
+        d[parts[-1]] = yaml.safe_load(val)
+    return out
+
+
+def _run_mixed(args: argparse.Namespace) -> int:
+    from uuv_marl.cli import CLIError
+    from uuv_marl.rl.train_mixed import train_mixed
+
+    if args.distribution and args.scenarios:
+        raise CLIError("give either --distribution or --scenarios, not both")
+    for flag in ("resume", "alpha", "mode", "duration", "eval_freq", "eval_episodes"):
+        if getattr(args, flag) is not None:
+            raise CLIError(f"--{flag.replace('_', '-')} is not supported with --distribution")
+    if args.algo != "ppo":
+        raise CLIError("--distribution: only --algo ppo is supported")
+    sets = _parse_sets(args.set)
+    if args.n_envs is not None:
+        sets["slot_repeats"] = args.n_envs
+    cmd = "uuv-marl " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    cfg = train_mixed(
+        distribution=args.distribution,
+        scenarios=args.scenarios.split(",") if args.scenarios else None,
+        out=args.out,
+        timesteps=args.timesteps,
+        seed=args.seed,
+        hyperparams=args.hyperparams,
+        base_gains=args.base_gains,
+        progress=not args.no_progress,
+        command=cmd,
+        hp_overrides=sets,
+    )
+    ev = cfg["eval"]
+    print(
+        f"trained {cfg['timesteps']} steps in {cfg['wall_time_s']:.0f} s "
+        f"({cfg['timesteps_per_s']:.0f} steps/s); best selection cost vs base law "
+        f"{ev['best_cost_vs_base']:+.3f} at {ev['best_timesteps']} steps; wrote {args.out}"
     )
     return 0
 

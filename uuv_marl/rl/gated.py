@@ -1,0 +1,276 @@
+"""Agent-side features and the error gate of the *gated residual* agent.
+
+The environment, its kernels and its 29-d observation stay unchanged; this module sits
+between them and the policy, identically in training (:class:`GatedResidualWrapper`, an
+SB3 ``VecEnvWrapper``) and in evaluation (:class:`GatedPolicy`, a stateful policy object
+with ``reset(n_rows)``).
+
+Gate (keeps the analytic law's equilibrium)
+    The applied residual is ``g(e) · a`` with ``a`` the policy's action and
+
+        ρ² = (x1² + y1² + z1²) / e0² + (ψ_e² + θ_e²) / φ0²,   g = min(1, ρ)^p,  p ≥ 2,
+
+    from the vehicle's observed path-frame errors (:func:`gate`).  g vanishes at zero error
+    at least quadratically, so near the path the residual is O(‖e‖²) while the analytic
+    law's restoring term is O(‖e‖): zero error stays an equilibrium with the law's
+    linearisation, and the clean steady state is the law's.  Far from the path (ρ ≥ 1)
+    the residual has full authority.
+
+Features (policy input, :func:`features`)
+    the 29-d observation without index 28 (t/T: no time-scheduled behaviour), then the
+    low-pass filtered errors f_x1, f_y1, f_z1 (``filter_steps`` = n: one first-order
+    filter per control step, f ← f + (e − f)/n, f = 0 at the episode start; a leaky
+    integral that tells the policy about a constant offset, e.g. from a current) and the
+    gate value g.  Dimension 28 + 3 + 1 = 32.
+
+Version History
+    v0: initial version.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnvWrapper
+
+from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
+
+__all__ = [
+    "GateConfig",
+    "gate",
+    "features",
+    "FeatureState",
+    "GatedResidualWrapper",
+    "GatedPolicy",
+    "load_gated_agent",
+    "AGENT_KIND",
+    "FEATURE_DIM",
+]
+
+AGENT_KIND = "gated_residual"
+TIME_INDEX = 28
+FEATURE_DIM = OBS_DIM - 1 + 3 + 1
+_POS_SCALE = 10.0  # obs 0-2 are the path-frame errors ÷ 10
+
+
+@dataclass(frozen=True)
+class GateConfig:
+    """Gate and feature settings (saved in the agent's ``config.json`` under ``agent``)."""
+
+    e0_m: float = 2.0  # position error at which the gate opens fully (m)
+    phi0_rad: float = 0.5  # heading / flight-path angle error at which it opens fully
+    power: float = 2.0  # g = min(1, ρ)^power, power >= 2 (at least quadratic)
+    filter_steps: float = 200.0  # low-pass filter time constant in control steps
+    kind: str = AGENT_KIND
+
+    def __post_init__(self):
+        for name, lo in (("e0_m", 0.0), ("phi0_rad", 0.0)):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > lo):
+                raise ValueError(f"gate {name} must be a finite number > {lo}, got {v!r}")
+        if not (np.isfinite(self.power) and self.power >= 2.0):
+            raise ValueError(f"gate power must be >= 2 (at least quadratic), got {self.power!r}")
+        if not (np.isfinite(self.filter_steps) and self.filter_steps >= 1.0):
+            raise ValueError(f"filter_steps must be >= 1, got {self.filter_steps!r}")
+        if self.kind != AGENT_KIND:
+            raise ValueError(f"kind must be {AGENT_KIND!r}, got {self.kind!r}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> GateConfig:
+        allowed = set(cls.__dataclass_fields__)
+        bad = sorted(set(d) - allowed)
+        if bad:
+            raise ValueError(f"gate config: unknown key(s) {bad}; allowed: {sorted(allowed)}")
+        return cls(**d)
+
+
+def gate(obs: np.ndarray, cfg: GateConfig) -> np.ndarray:
+    """g = min(1, ρ)^p per row of the raw (n, 29) observation (module doc)."""
+    o = np.asarray(obs, dtype=np.float64)
+    pos2 = np.square(o[:, 0:3] * _POS_SCALE).sum(axis=1) / cfg.e0_m**2
+    psi = np.arctan2(o[:, 3], o[:, 4])
+    th = np.arctan2(o[:, 5], o[:, 6])
+    ang2 = (psi * psi + th * th) / cfg.phi0_rad**2
+    rho = np.sqrt(pos2 + ang2)
+    return np.minimum(rho, 1.0) ** cfg.power
+
+
+def features(obs: np.ndarray, filt: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """(n, FEATURE_DIM) float32 policy input from the raw observation, the filter state
+    (n, 3) (already updated with this observation) and the gate (n,)."""
+    n = obs.shape[0]
+    out = np.empty((n, FEATURE_DIM), dtype=np.float32)
+    out[:, :TIME_INDEX] = obs[:, :TIME_INDEX]
+    out[:, TIME_INDEX : TIME_INDEX + 3] = filt
+    out[:, TIME_INDEX + 3] = g
+    return out
+
+
+class FeatureState:
+    """The per-row low-pass filters of the path-frame errors (obs units, ÷ 10 m)."""
+
+    def __init__(self, n_rows: int, cfg: GateConfig):
+        self.cfg = cfg
+        self.lam = 1.0 / float(cfg.filter_steps)
+        self.f = np.zeros((int(n_rows), 3))
+
+    def reset(self, rows=None) -> None:
+        if rows is None:
+            self.f[...] = 0.0
+        else:
+            self.f[rows] = 0.0
+
+    def update(self, obs: np.ndarray, rows=None) -> np.ndarray:
+        """f ← f + λ(e − f) for ``rows`` (all by default); returns the updated f[rows]."""
+        e = np.asarray(obs[:, 0:3], dtype=np.float64)
+        if rows is None:
+            self.f += self.lam * (e - self.f)
+            return self.f
+        self.f[rows] += self.lam * (e - self.f[rows])
+        return self.f[rows]
+
+    def transform(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Update with a full (n, 29) observation; returns (features, gate)."""
+        f = self.update(obs)
+        g = gate(obs, self.cfg)
+        return features(obs, f, g), g
+
+
+class GatedResidualWrapper(VecEnvWrapper):
+    """Training-side wrapper: policy input = :func:`features`, applied action = g·a.
+
+    Wrap the raw VecEnv (``UUVVecEnv`` or ``MixedVecEnv``) *before* ``VecMonitor`` /
+    ``VecNormalize``.  ``terminal_observation`` entries are transformed with the filter
+    state before the reset; filters restart at 0 with every episode.
+    """
+
+    def __init__(self, venv, cfg: GateConfig):
+        obs_space = gym.spaces.Box(-OBS_CLIP, OBS_CLIP, (FEATURE_DIM,), np.float32)
+        super().__init__(venv, observation_space=obs_space)
+        self.cfg = cfg
+        self.state = FeatureState(venv.num_envs, cfg)
+        self._g = np.zeros(venv.num_envs)
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        self.state.reset()
+        feat, self._g = self.state.transform(obs)
+        return feat
+
+    def step_async(self, actions: np.ndarray) -> None:
+        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 3), -1.0, 1.0)
+        self.venv.step_async(a * self._g[:, None])
+
+    def step_wait(self):
+        obs, rew, dones, infos = self.venv.step_wait()
+        if dones.any():
+            done = np.flatnonzero(dones)
+            infos = list(infos)
+            term = np.stack([infos[k]["terminal_observation"] for k in done])
+            f_term = self.state.f[done] + self.state.lam * (term[:, 0:3] - self.state.f[done])
+            t_feat = features(term, f_term, gate(term, self.cfg))
+            for j, k in enumerate(done):
+                info = dict(infos[k])
+                info["terminal_observation"] = t_feat[j]
+                infos[k] = info
+            self.state.reset(done)
+        feat, self._g = self.state.transform(obs)
+        return feat, rew, dones, infos
+
+
+class GatedPolicy:
+    """Deterministic evaluation policy: raw (n, 29) obs → gated residual actions (n, 3).
+
+    Stateful (the error filters): ``reset(n_rows)`` starts a new batch of episodes; without
+    it, the state is (re)allocated on the first call and whenever the row count changes.
+    """
+
+    def __init__(self, model, vecnormalize, cfg: GateConfig):
+        self.model = model
+        self.vn = vecnormalize
+        self.cfg = cfg
+        self.state: FeatureState | None = None
+        self._mean = _mean_action_fn(model)
+
+    def reset(self, n_rows: int) -> None:
+        self.state = FeatureState(n_rows, self.cfg)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32)
+        if self.state is None or self.state.f.shape[0] != obs.shape[0]:
+            self.reset(obs.shape[0])
+        feat, g = self.state.transform(obs)
+        o = self.vn.normalize_obs(feat) if self.vn is not None else feat
+        if self._mean is not None:
+            a = self._mean(o)
+        else:
+            a, _ = self.model.predict(o, deterministic=True)
+        return np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0) * g[:, None]
+
+
+def _mean_action_fn(model):
+    """For SB3 ``ActorCriticPolicy`` with a Gaussian head: the deterministic action (the
+    distribution mean, exactly what ``predict(deterministic=True)`` returns before
+    clipping) without ``predict``'s per-call overhead (~1 ms: mode switches, checks).
+    None for other policies (then ``predict`` is used)."""
+    import torch as th
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    pol = getattr(model, "policy", None)
+    if not isinstance(pol, ActorCriticPolicy) or not isinstance(
+        pol.action_dist, DiagGaussianDistribution
+    ):
+        return None
+    if getattr(pol, "squash_output", False):
+        return None
+
+    def mean(o: np.ndarray) -> np.ndarray:
+        with th.no_grad():
+            x = th.as_tensor(np.asarray(o, dtype=np.float32))
+            f = pol.extract_features(x, pol.pi_features_extractor)
+            return pol.action_net(pol.mlp_extractor.forward_actor(f)).numpy()
+
+    return mean
+
+
+def load_gated_agent(d: str, cfg_json: dict, zpath: str):
+    """(GatedPolicy, info) for an agent directory written by ``train --distribution``."""
+    import pickle
+
+    from stable_baselines3 import PPO, SAC
+
+    algo = cfg_json.get("algo", "ppo")
+    model = {"ppo": PPO, "sac": SAC}[algo].load(zpath, device="cpu")
+    vn = None
+    base = os.path.splitext(zpath)[0]
+    for cand in (base + "_vecnormalize.pkl", os.path.join(d, "vecnormalize.pkl")):
+        if os.path.exists(cand):
+            with open(cand, "rb") as f:
+                vn = pickle.load(f)
+            vn.training = False
+            vn.norm_reward = False
+            break
+    cfg = GateConfig.from_dict(cfg_json["agent"])
+    gains_data = None
+    if cfg_json.get("base_gains"):
+        with open(os.path.join(d, cfg_json["base_gains"])) as f:
+            gains_data = json.load(f)
+    info = {
+        "algo": algo,
+        "kind": AGENT_KIND,
+        "gate": cfg.to_dict(),
+        "base_gains": gains_data,
+        "alpha": float(cfg_json.get("alpha", 1.0)),
+        "mode": cfg_json.get("mode", "residual"),
+        "model": zpath,
+        "vecnormalize": vn is not None,
+    }
+    return GatedPolicy(model, vn, cfg), info

@@ -1,0 +1,325 @@
+"""Stable-Baselines3 ``VecEnv`` over many scenarios at once (mixed-scenario training).
+
+Description
+    ``MixedVecEnv(source, slot_vehicles=[2, 3, …, 8])`` runs K *slots*.  Slot k is one
+    :class:`~uuv_marl.envs.batch.BatchEnv` (one environment) of a scenario with
+    ``slot_vehicles[k]`` vehicles.  To SB3 the slots appear as ``Σ_k N_k``
+    sub-environments, one per vehicle, slot after slot (slot k's vehicles at rows
+    ``offset_k … offset_k + N_k − 1``).  All vehicles share **one policy**.  Because each
+    slot keeps its N, the sub-environment count is fixed at construction while N is mixed
+    across slots.
+
+Scenario draws
+    When a slot's episode ends (failure or duration), its scenario is replaced by a new one
+    with the same N, taken from ``source`` (:class:`DistributionSource`: a fresh draw from a
+    scenario distribution on a seed range, e.g. ``train``; :class:`ScenarioListSource`: a
+    fixed list of scenarios, for tests and small experiments).  Each draw is recorded in
+    ``slot_history`` (slot, scenario name, source seed).
+
+Action Space / Observation Space / Rewards
+    As :class:`~uuv_marl.rl.vec_env.UUVVecEnv`: ``Box(-1, 1, (3,))`` residual actions,
+    ``Box(-10, 10, (29,))`` observations (a new array every call), the scenario's reward
+    per vehicle (plus the failure penalty).
+
+Training-only shaping
+    ``action_penalty`` w subtracts w·Σ a_j²; ``abs_error_weight`` w subtracts
+    w·(|y1| + |z1|) of the *true* path-frame errors, so that a constant 1 m bias is not
+    nearly free next to the quadratic transient cost.  Neither is part of the scenario cost
+    (``episode_cost_terms``), which evaluation and model selection use.
+
+Episode End
+    As :class:`~uuv_marl.rl.vec_env.UUVVecEnv` (same ``infos`` contract:
+    ``terminal_observation``, ``TimeLimit.truncated``, ``episode_cost_terms``, ``failure``,
+    ``energy_J``, ``action_penalty``), plus ``scenario`` (the finished scenario's name).
+
+Base gains
+    ``base_gains`` (a ``uuv-marl tune`` JSON dict) puts the residual on top of the analytic
+    law with those gains, re-packed for every drawn scenario
+    (:func:`uuv_marl.rl.tune.gains_from_json`).
+
+Seeding
+    One ``np.random.default_rng(seed)`` drives the scenario draws and every slot's episode
+    draws and per-step noise, slot by slot in a fixed order: same seed → identical
+    scenario sequence and trajectories.
+
+Version History
+    v0: initial version.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from uuv_marl.envs.batch import BatchEnv
+from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
+from uuv_marl.envs.reward import TERM_NAMES
+from uuv_marl.rl.vec_env import EMPTY_INFO
+from uuv_marl.scenario import Scenario, load_scenario
+
+__all__ = [
+    "MixedVecEnv",
+    "DistributionSource",
+    "ScenarioListSource",
+    "DEFAULT_SLOT_VEHICLES",
+]
+
+#: One slot per N = 2 … 8 (repeat it for more sub-environments).
+DEFAULT_SLOT_VEHICLES = (2, 3, 4, 5, 6, 7, 8)
+
+
+class DistributionSource:
+    """Fresh draws ``dist.sample(seed, n_vehicles=N)`` with ``seed`` uniform in
+    ``[lo, hi]`` (inclusive), drawn from the VecEnv's generator."""
+
+    def __init__(self, dist, seed_range: tuple[int, int]):
+        lo, hi = int(seed_range[0]), int(seed_range[1])
+        if hi < lo:
+            raise ValueError(f"seed_range: need lo <= hi, got {seed_range}")
+        self.dist = dist
+        self.seed_range = (lo, hi)
+        self.name = getattr(dist, "name", str(dist))
+
+    def draw(self, rng: np.random.Generator, n_vehicles: int) -> tuple[Scenario, int]:
+        seed = int(rng.integers(self.seed_range[0], self.seed_range[1] + 1))
+        return self.dist.sample(seed, n_vehicles=int(n_vehicles)), seed
+
+    def describe(self) -> dict:
+        return {"kind": "distribution", "name": self.name, "seed_range": list(self.seed_range)}
+
+
+class ScenarioListSource:
+    """Uniform draws from a fixed list of scenarios (names, paths or Scenarios) with the
+    requested N.  Slots whose N no scenario has raise ``ValueError``."""
+
+    def __init__(self, scenarios: Sequence):
+        self.scenarios = [load_scenario(s) if isinstance(s, str) else s for s in scenarios]
+        if not self.scenarios:
+            raise ValueError("ScenarioListSource: empty scenario list")
+        self.by_n: dict[int, list[int]] = {}
+        for j, sc in enumerate(self.scenarios):
+            self.by_n.setdefault(sc.n_vehicles, []).append(j)
+        self.name = "+".join(sc.name for sc in self.scenarios)
+
+    def draw(self, rng: np.random.Generator, n_vehicles: int) -> tuple[Scenario, int]:
+        idx = self.by_n.get(int(n_vehicles))
+        if not idx:
+            raise ValueError(
+                f"slot_vehicles: no scenario with N = {n_vehicles}; "
+                f"available N: {sorted(self.by_n)}"
+            )
+        j = idx[int(rng.integers(len(idx)))]
+        return self.scenarios[j], j
+
+    def describe(self) -> dict:
+        return {"kind": "list", "scenarios": [sc.name for sc in self.scenarios]}
+
+
+class MixedVecEnv(VecEnv):
+    """K scenario slots of fixed N each = Σ N_k SB3 sub-environments (see module doc)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        source,
+        slot_vehicles: Sequence[int] = DEFAULT_SLOT_VEHICLES,
+        mode: str = "residual",
+        alpha: float = 1.0,
+        base_gains: dict | None = None,
+        seed: int | None = None,
+        action_penalty: float = 0.0,
+        abs_error_weight: float = 0.0,
+        overrides: dict | None = None,
+        history_limit: int = 10_000,
+    ):
+        slot_vehicles = [int(n) for n in slot_vehicles]
+        if not slot_vehicles:
+            raise ValueError("slot_vehicles: need at least one slot")
+        bad = [n for n in slot_vehicles if not 1 <= n <= 64]
+        if bad:
+            raise ValueError(f"slot_vehicles: N must be in [1, 64], got {bad}")
+        for name, v in (("action_penalty", action_penalty), ("abs_error_weight", abs_error_weight)):
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        self.source = source
+        self.slot_vehicles = slot_vehicles
+        self.mode = mode
+        self.alpha = float(alpha)
+        self.base_gains = base_gains
+        self.action_penalty = float(action_penalty)
+        self.abs_error_weight = float(abs_error_weight)
+        self.overrides = dict(overrides or {})
+        self.render_mode = None
+        self.history_limit = int(history_limit)
+        self.offsets = np.concatenate([[0], np.cumsum(slot_vehicles)]).astype(int)
+        obs_space = gym.spaces.Box(-OBS_CLIP, OBS_CLIP, (OBS_DIM,), np.float32)
+        act_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+        super().__init__(int(self.offsets[-1]), obs_space, act_space)
+        self._rng = np.random.default_rng(seed)
+        self._pending_seed: int | None = None
+        self.slots: list[BatchEnv | None] = [None] * len(slot_vehicles)
+        self.slot_seed: list[int | None] = [None] * len(slot_vehicles)
+        self.slot_history: list[tuple[int, str, int]] = []
+        self.n_draws = 0
+        self._ep_shape = np.zeros(self.num_envs)
+        self._rew = np.zeros(self.num_envs, dtype=np.float32)
+        self._actions = np.zeros((self.num_envs, 3))
+
+    # ------------------------------------------------------------------ slots
+    @property
+    def rng(self) -> np.random.Generator:
+        return self._rng
+
+    def _gains_for(self, sc: Scenario):
+        if self.base_gains is None:
+            return None
+        from uuv_marl.rl.tune import gains_from_json
+
+        return gains_from_json(sc, self.base_gains)
+
+    def _new_scenario(self, k: int) -> None:
+        """Replace slot k's scenario by a new draw with the same N and reset it."""
+        n = self.slot_vehicles[k]
+        sc, sseed = self.source.draw(self._rng, n)
+        if sc.n_vehicles != n:
+            raise ValueError(f"scenario source returned N = {sc.n_vehicles} for a slot of N = {n}")
+        if self.overrides:
+            sc = sc.replace(**self.overrides)
+        self.slots[k] = BatchEnv(
+            sc, batch_size=1, mode=self.mode, alpha=self.alpha, gains=self._gains_for(sc)
+        )
+        self.slot_seed[k] = sseed
+        self.n_draws += 1
+        if len(self.slot_history) < self.history_limit:
+            self.slot_history.append((k, sc.name, sseed))
+        self.slots[k].reset(self._rng)
+
+    def _obs(self) -> np.ndarray:
+        return np.concatenate([e.obs[0] for e in self.slots], axis=0)
+
+    @property
+    def scenario_names(self) -> list[str]:
+        """Current scenario of every slot."""
+        return [e.scenario.name for e in self.slots]
+
+    # ------------------------------------------------------------------ VecEnv API
+    def reset(self) -> np.ndarray:
+        if self._pending_seed is not None:
+            self._rng = np.random.default_rng(self._pending_seed)
+            self._pending_seed = None
+        for k in range(len(self.slots)):
+            self._new_scenario(k)
+        self._ep_shape[:] = 0.0
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._obs()
+
+    def seed(self, seed: int | None = None) -> Sequence[None | int]:
+        """Seed the generator used from the next ``reset()`` on (``default_rng(seed)``)."""
+        if seed is None:
+            seed = int(np.random.SeedSequence().generate_state(1)[0])
+        self._pending_seed = int(seed)
+        return [int(seed)] * self.num_envs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        np.copyto(self._actions, np.asarray(actions).reshape(self.num_envs, 3), casting="unsafe")
+
+    def step_wait(self):
+        rng = self._rng
+        infos: list[dict] = [EMPTY_INFO] * self.num_envs
+        dones = np.zeros(self.num_envs, dtype=bool)
+        obs_parts = []
+        for k, env in enumerate(self.slots):
+            o0, o1 = self.offsets[k], self.offsets[k + 1]
+            act = env.action
+            np.copyto(act[0], self._actions[o0:o1])
+            _, reward, terminated, truncated, _ = env.step(rng, act)
+            r = reward[0].astype(np.float64)
+            shape = 0.0
+            if self.action_penalty > 0.0:
+                shape = self.action_penalty * np.square(act[0]).sum(axis=1)
+            if self.abs_error_weight > 0.0:
+                ex = env.extra[0]
+                err = np.abs(ex[:, 3]) + np.abs(ex[:, 4])
+                shape = shape + self.abs_error_weight * np.where(np.isfinite(err), err, 0.0)
+            self._rew[o0:o1] = r - shape
+            self._ep_shape[o0:o1] += shape
+            if terminated[0] or truncated[0]:
+                trunc = bool(truncated[0] and not terminated[0])
+                causes = env.failure_names(0)
+                term_obs = env.obs[0]
+                for i in range(o1 - o0):
+                    infos[o0 + i] = {
+                        "terminal_observation": term_obs[i].copy(),
+                        "TimeLimit.truncated": trunc,
+                        "episode_cost_terms": dict(
+                            zip(TERM_NAMES, env.ep_cost[0, i].tolist(), strict=True)
+                        ),
+                        "energy_J": float(env.ep_energy[0, i]),
+                        "action_penalty": float(self._ep_shape[o0 + i]),
+                        "failure": causes[i],
+                        "scenario": env.scenario.name,
+                    }
+                dones[o0:o1] = True
+                self._ep_shape[o0:o1] = 0.0
+                self._new_scenario(k)
+            obs_parts.append(self.slots[k].obs[0])
+        obs = np.concatenate(obs_parts, axis=0)
+        return obs, self._rew.copy(), dones, infos
+
+    def close(self) -> None:
+        return None
+
+    # ------------------------------------------------------------------ attributes
+    def _indices(self, indices) -> list[int]:
+        if indices is None:
+            return list(range(self.num_envs))
+        if isinstance(indices, int):
+            return [indices]
+        return list(indices)
+
+    def _slot_of(self, row: int) -> int:
+        return int(np.searchsorted(self.offsets, row, side="right") - 1)
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        """The attribute of this VecEnv, or else of the row's slot BatchEnv, per index."""
+        rows = self._indices(indices)
+        if hasattr(self, attr_name) and attr_name != "slots":
+            return [getattr(self, attr_name)] * len(rows)
+        return [getattr(self.slots[self._slot_of(r)], attr_name) for r in rows]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        if len(self._indices(indices)) != self.num_envs:
+            raise ValueError("set_attr: MixedVecEnv attributes are shared; use all indices")
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list:
+        rows = self._indices(indices)
+        if method_name == "get_wrapper_attr":
+            return self.get_attr(method_args[0], indices)
+        fn: Callable = getattr(self, method_name)
+        result = fn(*method_args, **method_kwargs)
+        return [result] * len(rows)
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False] * len(self._indices(indices))
+
+    def _get_indices(self, indices) -> Iterable[int]:
+        return self._indices(indices)
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None] * self.num_envs
+
+    def describe(self) -> dict:
+        """JSON-able description (recorded in the agent's config.json)."""
+        return {
+            "source": self.source.describe(),
+            "slot_vehicles": list(self.slot_vehicles),
+            "sub_envs": int(self.num_envs),
+            "action_penalty": self.action_penalty,
+            "abs_error_weight": self.abs_error_weight,
+        }

@@ -1,0 +1,374 @@
+"""``uuv-marl train --distribution NAME``: one gated residual policy for a scenario distribution.
+
+Training runs on a :class:`~uuv_marl.rl.mixed_vec_env.MixedVecEnv` (slots of N = 2 … 8
+vehicles, each slot's scenario replaced by a fresh draw from the ``train`` seed range when
+its episode ends) wrapped in :class:`~uuv_marl.rl.gated.GatedResidualWrapper` (policy
+input without t/T plus low-pass error features; applied residual g(e)·a with a gate that
+vanishes quadratically at zero error), on top of the analytic law with ``base_gains``
+(default ``agents/tuned/<distribution>.json``).  One policy is shared by all vehicles.
+
+Model selection: every ``eval_freq`` steps the deterministic policy runs
+``select_episodes`` episodes (episode seeds ``eval_seed0`` …) on each of
+``select_scenarios`` scenarios drawn from the ``select`` seed range; the score is the mean
+over scenarios of cost / base-law cost − 1 (``select/cost_vs_base``; the base law is the
+residual's own analytic law, i.e. ``analytic_tuned``), and the best model is saved as
+``best_model.zip`` (+ ``best_model_vecnormalize.pkl``).  ``config.json`` is written at the
+start (so a run cut short still leaves a loadable agent) and rewritten at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+__all__ = ["train_mixed", "MIXED_KEYS"]
+
+#: Hyperparameter keys of mixed training (not passed to SB3).
+MIXED_KEYS = (
+    "gate",
+    "abs_error_weight",
+    "slot_vehicles",
+    "slot_repeats",
+    "select_scenarios",
+    "select_episodes",
+)
+
+
+def _load_dist(name: str):
+    from uuv_marl.distribution import SEED_RANGES, load_distribution
+
+    return load_distribution(name), SEED_RANGES
+
+
+def _selection_set(distribution, scenarios, n_select: int, seed_ranges):
+    """[(scenario, select seed or None)] for model selection."""
+    if distribution is not None:
+        lo, hi = seed_ranges["select"]
+        n = min(int(n_select), hi - lo + 1)
+        return [(distribution.sample(lo + j), lo + j) for j in range(n)]
+    return [(sc, None) for sc in scenarios]
+
+
+def _callbacks():
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class SelectCallback(BaseCallback):
+        """Model selection on the selection scenarios (module doc)."""
+
+        def __init__(self, sel, episode_seeds, eval_freq, out, gate_cfg, base_gains, alpha, cfg):
+            super().__init__(1)
+            self.sel = sel
+            self.seeds = list(episode_seeds)
+            self.eval_freq = int(eval_freq)
+            self.out = out
+            self.gate_cfg = gate_cfg
+            self.base_gains = base_gains
+            self.alpha = alpha
+            self.cfg = cfg
+            self.gains = []
+            self.base: list[dict] = []
+            self.analytic: list[dict] = []
+            self.best = np.inf
+            self.best_step = None
+            self.history: list[dict] = []
+            self._last = -np.inf
+
+        def _g(self, sc):
+            if self.base_gains is None:
+                return None
+            from uuv_marl.rl.tune import gains_from_json
+
+            return gains_from_json(sc, self.base_gains)
+
+        def _on_training_start(self) -> None:
+            from uuv_marl.rl.evaluate import run_episodes
+
+            if not self.base:
+                t0 = time.time()
+                for sc, _ in self.sel:
+                    g = self._g(sc)
+                    self.gains.append(g)
+                    self.base.append(run_episodes(sc, self.seeds, None, gains=g))
+                    self.analytic.append(run_episodes(sc, self.seeds, None))
+                b = np.mean([m["mean_cost"] for m in self.base])
+                a = np.mean([m["mean_cost"] for m in self.analytic])
+                print(
+                    f"selection: {len(self.sel)} scenarios x {len(self.seeds)} episodes; "
+                    f"base law mean cost {b:.4g}, paper-gain law {a:.4g} "
+                    f"({time.time() - t0:.0f} s)",
+                    file=sys.stderr,
+                )
+            self._last = self.num_timesteps
+
+        def evaluate(self) -> dict:
+            from uuv_marl.rl.evaluate import run_episodes
+            from uuv_marl.rl.gated import GatedPolicy
+
+            t0 = time.time()
+            vn = self.model.get_vec_normalize_env()
+            per = []
+            for (sc, sseed), g, base, ana in zip(
+                self.sel, self.gains, self.base, self.analytic, strict=True
+            ):
+                pol = GatedPolicy(self.model, vn, self.gate_cfg)
+                m = run_episodes(sc, self.seeds, pol, alpha=self.alpha, gains=g)
+                per.append(
+                    {
+                        "scenario": sc.name,
+                        "select_seed": sseed,
+                        "mean_cost": m["mean_cost"],
+                        "base_cost": base["mean_cost"],
+                        "analytic_cost": ana["mean_cost"],
+                        "failure_rate": m["failure_rate"],
+                        "base_failure_rate": base["failure_rate"],
+                    }
+                )
+            vs_base = float(np.mean([p["mean_cost"] / p["base_cost"] - 1.0 for p in per]))
+            vs_ana = float(np.mean([p["mean_cost"] / p["analytic_cost"] - 1.0 for p in per]))
+            worst = float(max(p["mean_cost"] / p["base_cost"] - 1.0 for p in per))
+            fexc = float(max(p["failure_rate"] - p["base_failure_rate"] for p in per))
+            rec = {
+                "timesteps": int(self.num_timesteps),
+                "cost_vs_base": vs_base,
+                "cost_vs_analytic": vs_ana,
+                "worst_cost_vs_base": worst,
+                "max_failure_rate_excess": fexc,
+                "eval_wall_s": time.time() - t0,
+                "per_scenario": per,
+            }
+            self.history.append(rec)
+            L = self.logger
+            L.record("select/cost_vs_base", vs_base)
+            L.record("select/cost_vs_analytic", vs_ana)
+            L.record("select/worst_cost_vs_base", worst)
+            L.record("select/max_failure_rate_excess", fexc)
+            if hasattr(self.model.policy, "log_std"):
+                L.record("train/log_std_mean", float(self.model.policy.log_std.detach().mean()))
+            new_best = vs_base < self.best
+            if new_best:
+                self.best = vs_base
+                self.best_step = int(self.num_timesteps)
+                self.model.save(os.path.join(self.out, "best_model.zip"))
+                if vn is not None:
+                    vn.save(os.path.join(self.out, "best_model_vecnormalize.pkl"))
+                self.cfg["eval"]["best_cost_vs_base"] = vs_base
+                self.cfg["eval"]["best_timesteps"] = self.best_step
+            self.cfg["eval"]["history"] = [
+                {k: v for k, v in h.items() if k != "per_scenario"} for h in self.history
+            ]
+            _write_json(os.path.join(self.out, "config.json"), self.cfg)
+            _write_json(os.path.join(self.out, "evaluations.json"), {"history": self.history})
+            print(
+                f"[select {self.num_timesteps}] cost vs base {vs_base:+.3f} (worst {worst:+.3f}),"
+                f" vs paper gains {vs_ana:+.3f}, failure excess {fexc:+.2f} "
+                f"({rec['eval_wall_s']:.0f} s)" + ("  *best*" if new_best else ""),
+                file=sys.stderr,
+                flush=True,
+            )
+            return rec
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.num_timesteps - self._last >= self.eval_freq:
+                self._last = self.num_timesteps
+                self.evaluate()
+            return True
+
+        def _on_training_end(self) -> None:
+            if not self.history or self.history[-1]["timesteps"] != self.num_timesteps:
+                self.evaluate()
+
+    return SelectCallback
+
+
+def _write_json(path: str, data: dict) -> None:
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(data, f, indent=1)
+    os.replace(tmp, path)
+
+
+def train_mixed(
+    distribution: str | None = None,
+    scenarios: list | None = None,
+    out: str = "agents/run",
+    timesteps: int | None = None,
+    seed: int = 0,
+    hyperparams: str | None = None,
+    base_gains: str | None = None,
+    progress: bool = True,
+    command: str | None = None,
+    hp_overrides: dict | None = None,
+) -> dict[str, Any]:
+    """Train a gated residual agent on a distribution (or a scenario list); see module doc."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from uuv_marl.rl.gated import GateConfig, GatedResidualWrapper
+    from uuv_marl.rl.mixed_vec_env import DistributionSource, MixedVecEnv, ScenarioListSource
+    from uuv_marl.rl.policies import build_policy_kwargs, zero_init_residual
+    from uuv_marl.rl.train import (
+        DEFAULT_HP_DIR,
+        PROJECT_KEYS,
+        _jsonable,
+        _parse_schedule,
+        _versions,
+        _vn_kwargs,
+        load_hyperparams,
+    )
+    from uuv_marl.rl.train import _callbacks as _base_callbacks
+    from uuv_marl.scenario import load_scenario
+
+    if (distribution is None) == (scenarios is None):
+        raise ValueError("train_mixed: give exactly one of distribution or scenarios")
+    dist = seed_ranges = None
+    if distribution is not None:
+        dist, seed_ranges = _load_dist(distribution)
+        name = dist.name
+        source = DistributionSource(dist, seed_ranges["train"])
+    else:
+        scs = [load_scenario(s) if isinstance(s, str) else s for s in scenarios]
+        name = "list_" + "_".join(sc.name for sc in scs)
+        source = ScenarioListSource(scs)
+    hp_path = hyperparams or os.path.join(DEFAULT_HP_DIR, "ppo.yml")
+    if not os.path.exists(hp_path):
+        raise FileNotFoundError(f"hyperparameter file not found: {hp_path}")
+    hp = load_hyperparams(hp_path, distribution or "mixed_v0")
+    for k, v in (hp_overrides or {}).items():
+        if isinstance(v, dict) and isinstance(hp.get(k), dict):
+            hp[k] = {**hp[k], **v}
+        else:
+            hp[k] = v
+    hp_used = dict(hp)
+    n_timesteps = int(timesteps if timesteps is not None else hp.get("n_timesteps", 1_000_000))
+    alpha = float(hp.get("alpha", 1.0))
+    if hp.get("mode", "residual") != "residual":
+        raise ValueError("train --distribution: only mode 'residual' is supported")
+    gate_cfg = GateConfig.from_dict(dict(hp.get("gate") or {}))
+    abs_w = float(hp.get("abs_error_weight", 0.0))
+    slot_vehicles = list(hp.get("slot_vehicles", [2, 3, 4, 5, 6, 7, 8])) * int(
+        hp.get("slot_repeats", 1)
+    )
+    base_gains = base_gains or hp.get("base_gains")
+    if base_gains is None and distribution is not None:
+        base_gains = os.path.join("agents", "tuned", f"{distribution}.json")
+    gains_data = None
+    if base_gains:
+        if not os.path.exists(base_gains):
+            raise FileNotFoundError(f"base gains file not found: {base_gains}")
+        with open(base_gains) as f:
+            gains_data = json.load(f)
+    skip = set(PROJECT_KEYS) | set(MIXED_KEYS)
+    kwargs = {k: v for k, v in hp.items() if k not in skip}
+    for k in ("learning_rate", "clip_range"):
+        if k in kwargs:
+            kwargs[k] = _parse_schedule(kwargs[k])
+    kwargs["policy_kwargs"] = build_policy_kwargs(kwargs.get("policy_kwargs"))
+    os.makedirs(out, exist_ok=True)
+    if gains_data is not None:
+        _write_json(os.path.join(out, "base_gains.json"), gains_data)
+    torch.set_num_threads(int(os.environ.get("UUV_TORCH_THREADS", "1")))
+
+    venv = MixedVecEnv(
+        source,
+        slot_vehicles=slot_vehicles,
+        alpha=alpha,
+        base_gains=gains_data,
+        seed=seed,
+        action_penalty=float(hp.get("action_penalty", 0.0)),
+        abs_error_weight=abs_w,
+    )
+    venv.seed(seed)
+    env = VecMonitor(GatedResidualWrapper(venv, gate_cfg))
+    normalize = hp.get("normalize", True)
+    if normalize:
+        env = VecNormalize(env, **_vn_kwargs(normalize, kwargs))
+    tb = os.path.join(out, "tb")
+    model = PPO(hp.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", tensorboard_log=tb,
+                **kwargs)  # fmt: skip
+    if bool(hp.get("zero_init", True)):
+        zero_init_residual(model)
+
+    sel = _selection_set(dist, scenarios and scs, int(hp.get("select_scenarios", 12)), seed_ranges)
+    ep_seeds = range(int(hp.get("eval_seed0", 10_000)),
+                     int(hp.get("eval_seed0", 10_000)) + int(hp.get("select_episodes", 2)))  # fmt: skip
+    cfg: dict[str, Any] = {
+        "command": command,
+        "distribution": distribution,
+        "scenarios": None if distribution else [sc.name for sc in scs],
+        "algo": "ppo",
+        "mode": "residual",
+        "alpha": alpha,
+        "seed": seed,
+        "agent": gate_cfg.to_dict(),
+        "training_env": venv.describe(),
+        "seed_ranges": {k: list(v) for k, v in seed_ranges.items()} if seed_ranges else None,
+        "n_vehicles": "mixed: " + ",".join(map(str, slot_vehicles)),
+        "sub_envs": venv.num_envs,
+        "timesteps": 0,
+        "wall_time_s": None,
+        "hyperparams_file": hp_path,
+        "hyperparams": _jsonable(hp_used),
+        "versions": _versions(),
+        "eval": {
+            "selection_scenarios": [
+                {"name": sc.name, "select_seed": s, "n_vehicles": sc.n_vehicles} for sc, s in sel
+            ],
+            "episode_seeds": list(ep_seeds),
+            "score": "mean over selection scenarios of cost / base-law cost - 1",
+            "best_cost_vs_base": None,
+            "best_timesteps": None,
+            "history": [],
+        },
+        "base_gains": "base_gains.json" if gains_data is not None else None,
+        "base_gains_file": base_gains,
+        "base_gains_values": gains_data.get("gains") if gains_data else None,
+        "shared_policy": "one policy shared by all vehicles (sum of N_k sub-environments)",
+        "status": "running",
+    }
+    _write_json(os.path.join(out, "config.json"), cfg)
+
+    Select = _callbacks()
+    EpisodeTerms, _ = _base_callbacks()
+    ev = Select(sel, ep_seeds, int(hp.get("eval_freq", 1_000_000)), out, gate_cfg, gains_data,
+                alpha, cfg)  # fmt: skip
+    n_sub = venv.num_envs
+    cbs = [
+        EpisodeTerms(),
+        CheckpointCallback(
+            save_freq=max(int(hp.get("checkpoint_freq", 2_000_000)) // n_sub, 1),
+            save_path=os.path.join(out, "checkpoints"),
+            name_prefix="rl_model",
+            save_vecnormalize=True,
+        ),
+        ev,
+    ]
+    t0 = time.time()
+    model.learn(
+        total_timesteps=n_timesteps,
+        callback=CallbackList(cbs),
+        progress_bar=progress,
+        tb_log_name=f"ppo_{name}",
+    )
+    wall = time.time() - t0
+    model.save(os.path.join(out, "model.zip"))
+    vn = model.get_vec_normalize_env()
+    if vn is not None:
+        vn.save(os.path.join(out, "vecnormalize.pkl"))
+    cfg.update(
+        timesteps=int(model.num_timesteps),
+        wall_time_s=wall,
+        timesteps_per_s=model.num_timesteps / wall if wall > 0 else None,
+        scenario_draws=venv.n_draws,
+        status="done",
+    )
+    cfg["versions"] = _versions()
+    _write_json(os.path.join(out, "config.json"), cfg)
+    env.close()
+    return cfg
