@@ -126,18 +126,36 @@ def _callbacks():
                         "analytic_cost": ana["mean_cost"],
                         "failure_rate": m["failure_rate"],
                         "base_failure_rate": base["failure_rate"],
+                        "ss_abs_y1_m": _nan(m["ss_abs_cross_track_m"]),
+                        "ss_abs_z1_m": _nan(m["ss_abs_vertical_m"]),
+                        "base_ss_abs_y1_m": _nan(base["ss_abs_cross_track_m"]),
+                        "base_ss_abs_z1_m": _nan(base["ss_abs_vertical_m"]),
                     }
                 )
             vs_base = float(np.mean([p["mean_cost"] / p["base_cost"] - 1.0 for p in per]))
             vs_ana = float(np.mean([p["mean_cost"] / p["analytic_cost"] - 1.0 for p in per]))
             worst = float(max(p["mean_cost"] / p["base_cost"] - 1.0 for p in per))
             fexc = float(max(p["failure_rate"] - p["base_failure_rate"] for p in per))
+            ss_max = float(np.nanmax([[p["ss_abs_y1_m"], p["ss_abs_z1_m"]] for p in per]))
+            ss_exc = float(
+                np.nanmax(
+                    [
+                        [
+                            p["ss_abs_y1_m"] - p["base_ss_abs_y1_m"],
+                            p["ss_abs_z1_m"] - p["base_ss_abs_z1_m"],
+                        ]
+                        for p in per
+                    ]
+                )
+            )
             rec = {
                 "timesteps": int(self.num_timesteps),
                 "cost_vs_base": vs_base,
                 "cost_vs_analytic": vs_ana,
                 "worst_cost_vs_base": worst,
                 "max_failure_rate_excess": fexc,
+                "max_ss_abs_m": ss_max,
+                "max_ss_excess_m": ss_exc,
                 "eval_wall_s": time.time() - t0,
                 "per_scenario": per,
             }
@@ -165,7 +183,8 @@ def _callbacks():
             _write_json(os.path.join(self.out, "evaluations.json"), {"history": self.history})
             print(
                 f"[select {self.num_timesteps}] cost vs base {vs_base:+.3f} (worst {worst:+.3f}),"
-                f" vs paper gains {vs_ana:+.3f}, failure excess {fexc:+.2f} "
+                f" vs paper gains {vs_ana:+.3f}, failure excess {fexc:+.2f}, ss max {ss_max:.3f} m"
+                f" (excess {ss_exc:+.3f}) "
                 f"({rec['eval_wall_s']:.0f} s)" + ("  *best*" if new_best else ""),
                 file=sys.stderr,
                 flush=True,
@@ -183,6 +202,11 @@ def _callbacks():
                 self.evaluate()
 
     return SelectCallback
+
+
+def _nan(x) -> float:
+    """None (no surviving episode) -> nan."""
+    return float("nan") if x is None else float(x)
 
 
 def _write_json(path: str, data: dict) -> None:
