@@ -229,3 +229,40 @@ def test_gate_keeps_the_laws_clean_steady_state():
                          traces=True)  # fmt: skip
     assert ss(ungated) > 0.03
     assert ss(gated) < 1e-4
+
+
+def test_train_mixed_writes_a_loadable_gated_agent(tmp_path):
+    from uuv_marl.rl.evaluate import load_agent, run_episodes
+    from uuv_marl.rl.train_mixed import train_mixed
+    from uuv_marl.scenario import load_scenario
+
+    scs = [load_scenario(n).replace(**{"sim.duration": 2.0}) for n in ("paper_v0", "helix3_v0")]
+    out = tmp_path / "agent"
+    cfg = train_mixed(
+        scenarios=scs,
+        out=str(out),
+        timesteps=256,
+        base_gains=str(ROOT / "agents/tuned/paper_disturbed_v0.json"),
+        progress=False,
+        hp_overrides={"slot_vehicles": [3, 5], "slot_repeats": 1, "n_steps": 16,
+                      "batch_size": 64, "n_epochs": 1, "eval_freq": 128, "select_episodes": 1},
+    )  # fmt: skip
+    assert cfg["status"] == "done" and cfg["timesteps"] >= 256
+    assert cfg["agent"]["kind"] == "gated_residual" and cfg["sub_envs"] == 8
+    assert len(cfg["eval"]["history"]) >= 2
+    for f in ("best_model.zip", "best_model_vecnormalize.pkl", "model.zip", "base_gains.json"):
+        assert (out / f).exists(), f
+    policy, info = load_agent(str(out))
+    assert isinstance(policy, GatedPolicy) and info["kind"] == "gated_residual"
+    zero = _obs_with_errors([0, 0, 0]).repeat(4, axis=0)
+    policy.reset(4)
+    assert np.array_equal(policy(zero), np.zeros((4, 3)))  # gate closed at zero error
+    # the saved best model + VecNormalize reproduce its selection cost exactly
+    from uuv_marl.rl.tune import gains_from_json
+
+    hist = json.loads((out / "evaluations.json").read_text())["history"]
+    best = next(h for h in hist if h["timesteps"] == cfg["eval"]["best_timesteps"])
+    for sc, rec in zip(scs, best["per_scenario"], strict=True):
+        g = gains_from_json(sc, info["base_gains"])
+        m = run_episodes(sc, cfg["eval"]["episode_seeds"], policy, gains=g)
+        assert m["mean_cost"] == pytest.approx(rec["mean_cost"], rel=1e-9)

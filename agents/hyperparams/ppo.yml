@@ -43,14 +43,18 @@ paper_disturbed_v0:
 # `uuv-marl train --distribution mixed_v0` (uuv_marl/rl/train_mixed.py): the gated
 # residual generalist.  Extra keys: gate (uuv_marl.rl.gated.GateConfig), abs_error_weight
 # (training-only w·(|y1|+|z1|) penalty), slot_vehicles x slot_repeats (one MixedVecEnv slot
-# per entry), select_scenarios / select_episodes (model selection on the select seed range).
+# per entry), select_scenarios / select_episodes (model selection on the select seed range),
+# max_wall_s (stop after this wall time; 0 = no limit).
 mixed_v0:
-  n_timesteps: 20000000
+  n_timesteps: 8000000  # upper bound; max_wall_s ends the run on this shared 2-core machine
   gate: {e0_m: 2.0, phi0_rad: 0.5, power: 2.0, filter_steps: 200.0}
   abs_error_weight: 0.5
   slot_vehicles: [2, 3, 4, 5, 6, 7, 8]
   slot_repeats: 4
+  n_steps: 128
+  batch_size: 2560  # 140 sub-envs x 128 steps = 7 minibatches
   select_scenarios: 12
   select_episodes: 2
-  eval_freq: 2000000
-  checkpoint_freq: 2000000
+  eval_freq: 1000000
+  checkpoint_freq: 1000000
+  max_wall_s: 2900

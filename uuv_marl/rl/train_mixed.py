@@ -36,6 +36,7 @@ MIXED_KEYS = (
     "slot_repeats",
     "select_scenarios",
     "select_episodes",
+    "max_wall_s",
 )
 
 
@@ -201,7 +202,25 @@ def _callbacks():
             if not self.history or self.history[-1]["timesteps"] != self.num_timesteps:
                 self.evaluate()
 
-    return SelectCallback
+    class WallClockStop(BaseCallback):
+        """Stop training after ``max_wall_s`` seconds of wall time (0 = no limit)."""
+
+        def __init__(self, max_wall_s: float):
+            super().__init__(0)
+            self.max_wall_s = float(max_wall_s)
+            self.t0 = time.time()
+            self.stopped = False
+
+        def _on_training_start(self) -> None:
+            self.t0 = time.time()
+
+        def _on_step(self) -> bool:
+            if self.max_wall_s > 0 and time.time() - self.t0 > self.max_wall_s:
+                self.stopped = True
+                return False
+            return True
+
+    return SelectCallback, WallClockStop
 
 
 def _nan(x) -> float:
@@ -358,7 +377,7 @@ def train_mixed(
     }
     _write_json(os.path.join(out, "config.json"), cfg)
 
-    Select = _callbacks()
+    Select, WallClockStop = _callbacks()
     EpisodeTerms, _ = _base_callbacks()
     ev = Select(sel, ep_seeds, int(hp.get("eval_freq", 1_000_000)), out, gate_cfg, gains_data,
                 alpha, cfg)  # fmt: skip
@@ -373,6 +392,8 @@ def train_mixed(
         ),
         ev,
     ]
+    stop = WallClockStop(float(hp.get("max_wall_s", 0.0)))
+    cbs.append(stop)
     t0 = time.time()
     model.learn(
         total_timesteps=n_timesteps,
@@ -390,6 +411,7 @@ def train_mixed(
         wall_time_s=wall,
         timesteps_per_s=model.num_timesteps / wall if wall > 0 else None,
         scenario_draws=venv.n_draws,
+        stopped_by_wall_clock=stop.stopped,
         status="done",
     )
     cfg["versions"] = _versions()
