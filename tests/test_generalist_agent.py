@@ -1,0 +1,75 @@
+"""The shipped generalist (agents/generalist) re-measured on the heldout_v0 suite.
+
+Re-runs ``uuv-marl evaluate --agent agents/generalist --suite heldout_v0`` with the code on
+this branch, checks it reproduces the committed report (agents/generalist/eval_heldout_v0.json)
+and checks the issue-12 targets on the fresh numbers.  Targets the shipped agent does not
+reach are strict xfails (see agents/generalist/README.md): they fail loudly if the agent
+starts meeting them, so the README's claims stay true.
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from uuv_marl.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+AGENT = ROOT / "agents" / "generalist"
+REPORT = AGENT / "eval_heldout_v0.json"
+
+pytestmark = pytest.mark.slow
+
+COMMITTED = json.loads(REPORT.read_text()) if REPORT.exists() else None
+#: summary keys whose target the committed report meets (asserted on the fresh numbers);
+#: the others are strict xfails
+MET = {k for k, v in (COMMITTED or {}).get("summary", {}).get("met", {}).items() if v}
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory):
+    path = tmp_path_factory.mktemp("suite") / "eval_heldout_v0.json"
+    args = ["evaluate", "--agent", str(AGENT), "--suite", "heldout_v0", "--json", str(path)]
+    assert main([*args, "--no-progress"]) == 0
+    return json.loads(path.read_text())
+
+
+def test_committed_report_reproduces(fresh):
+    assert COMMITTED is not None, f"missing {REPORT}"
+    assert set(fresh["scenarios"]) == set(COMMITTED["scenarios"])
+    keys = ("mean_cost", "failure_rate", "ss_abs_cross_track_m", "ss_abs_vertical_m")
+    for name, rep in COMMITTED["scenarios"].items():
+        for pol, m in rep["policies"].items():
+            for key in keys:
+                want, got = m[key], fresh["scenarios"][name]["policies"][pol][key]
+                if want is None:
+                    assert got is None, (name, pol, key)
+                else:
+                    assert got == pytest.approx(want, rel=1e-9), (name, pol, key)
+    assert fresh["agents"]["residual"]["kind"] == "gated_residual"
+    assert fresh["tuned_file"].endswith("agents/tuned/mixed_v0.json")
+
+
+TARGET_KEYS = [
+    "disturbed_cost_vs_analytic",
+    "disturbed_cost_vs_tuned",
+    "worst_disturbed_cost_vs_tuned",
+    "max_clean_ss_abs_m",
+    "max_clean_cost_vs_analytic",
+    "max_failure_rate_excess",
+    "max_disturbed_ss_excess_m",
+]
+
+
+@pytest.mark.parametrize(
+    "key",
+    [
+        k if k in MET else pytest.param(k, marks=pytest.mark.xfail(strict=True, reason="missed"))
+        for k in TARGET_KEYS
+    ],
+)
+def test_target(fresh, key):
+    from uuv_marl.rl.suite import TARGETS
+
+    value = fresh["summary"][key]
+    assert value is not None and value <= TARGETS[key], (key, value)
