@@ -491,7 +491,7 @@ examples:
       --out agents/more --resume agents/paper_disturbed_ppo/checkpoints/rl_model_1000000_steps.zip
   tensorboard --logdir agents/paper_disturbed_ppo/tb
   uuv-marl train --distribution mixed_v0 --out agents/generalist --seed 1   # generalist
-  uuv-marl train --scenarios helix3_v0,line8_v0 --out /tmp/x --timesteps 200000 \
+  uuv-marl train --scenarios helix3_v0,line8_v0 --out /tmp/x --timesteps 200000 \\
       --set gate.e0_m=1.0 --set slot_vehicles='[3, 8]'
 """
 
