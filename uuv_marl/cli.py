@@ -71,7 +71,7 @@ COMMANDS: list[Command] = [
         "print a scenario as resolved (validated, defaults filled in) TOML",
         "uuv_marl.cli:add_show_scenario_parser",
     ),
-    Command("train", "train a residual RL agent (SB3 PPO/SAC)", "uuv_marl.rl.train:add_parser"),
+    Command("train", "train a residual RL agent (SB3 PPO/SAC)", "uuv_marl.rl.train_cli:add_parser"),
     Command(
         "evaluate",
         "compare the analytic law, its tuned variant and RL agents on the same seeds",
