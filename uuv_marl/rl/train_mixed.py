@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from uuv_marl.rl import agent_files as AF
+
 __all__ = ["train_mixed", "MIXED_KEYS"]
 
 #: Hyperparameter keys of mixed training (not passed to SB3).
@@ -172,15 +174,15 @@ def _callbacks():
             if new_best:
                 self.best = vs_base
                 self.best_step = int(self.num_timesteps)
-                self.model.save(os.path.join(self.out, "best_model.zip"))
+                self.model.save(os.path.join(self.out, AF.BEST_MODEL))
                 if vn is not None:
-                    vn.save(os.path.join(self.out, "best_model_vecnormalize.pkl"))
+                    vn.save(os.path.join(self.out, AF.BEST_VECNORMALIZE))
                 self.cfg["eval"]["best_cost_vs_base"] = vs_base
                 self.cfg["eval"]["best_timesteps"] = self.best_step
             self.cfg["eval"]["history"] = [
                 {k: v for k, v in h.items() if k != "per_scenario"} for h in self.history
             ]
-            _write_json(os.path.join(self.out, "config.json"), self.cfg)
+            _write_json(os.path.join(self.out, AF.CONFIG), self.cfg)
             _write_json(os.path.join(self.out, "evaluations.json"), {"history": self.history})
             print(
                 f"[select {self.num_timesteps}] cost vs base {vs_base:+.3f} (worst {worst:+.3f}),"
@@ -257,7 +259,6 @@ def train_mixed(
     from uuv_marl.rl.mixed_vec_env import DistributionSource, MixedVecEnv, ScenarioListSource
     from uuv_marl.rl.policies import build_policy_kwargs, zero_init_residual
     from uuv_marl.rl.train import (
-        DEFAULT_HP_DIR,
         PROJECT_KEYS,
         _jsonable,
         _parse_schedule,
@@ -279,7 +280,7 @@ def train_mixed(
         scs = [load_scenario(s) if isinstance(s, str) else s for s in scenarios]
         name = "list_" + "_".join(sc.name for sc in scs)
         source = ScenarioListSource(scs)
-    hp_path = hyperparams or os.path.join(DEFAULT_HP_DIR, "ppo.yml")
+    hp_path = str(hyperparams or AF.hyperparams_file("ppo"))  # package data, never the cwd
     if not os.path.exists(hp_path):
         raise FileNotFoundError(f"hyperparameter file not found: {hp_path}")
     hp = load_hyperparams(hp_path, distribution or "mixed_v0")
@@ -315,7 +316,7 @@ def train_mixed(
     kwargs["policy_kwargs"] = build_policy_kwargs(kwargs.get("policy_kwargs"))
     os.makedirs(out, exist_ok=True)
     if gains_data is not None:
-        _write_json(os.path.join(out, "base_gains.json"), gains_data)
+        _write_json(os.path.join(out, AF.BASE_GAINS), gains_data)
     torch.set_num_threads(int(os.environ.get("UUV_TORCH_THREADS", "1")))
 
     venv = MixedVecEnv(
@@ -369,13 +370,13 @@ def train_mixed(
             "best_timesteps": None,
             "history": [],
         },
-        "base_gains": "base_gains.json" if gains_data is not None else None,
+        "base_gains": AF.BASE_GAINS if gains_data is not None else None,
         "base_gains_file": base_gains,
         "base_gains_values": gains_data.get("gains") if gains_data else None,
         "shared_policy": "one policy shared by all vehicles (sum of N_k sub-environments)",
         "status": "running",
     }
-    _write_json(os.path.join(out, "config.json"), cfg)
+    _write_json(os.path.join(out, AF.CONFIG), cfg)
 
     Select, WallClockStop = _callbacks()
     EpisodeTerms, _ = _base_callbacks()
@@ -405,7 +406,7 @@ def train_mixed(
     model.save(os.path.join(out, "model.zip"))
     vn = model.get_vec_normalize_env()
     if vn is not None:
-        vn.save(os.path.join(out, "vecnormalize.pkl"))
+        vn.save(os.path.join(out, AF.VECNORMALIZE))
     cfg.update(
         timesteps=int(model.num_timesteps),
         wall_time_s=wall,
@@ -415,6 +416,6 @@ def train_mixed(
         status="done",
     )
     cfg["versions"] = _versions()
-    _write_json(os.path.join(out, "config.json"), cfg)
+    _write_json(os.path.join(out, AF.CONFIG), cfg)
     env.close()
     return cfg
