@@ -190,7 +190,9 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         applied control; 0 at reset), ``tau_ref_0..2`` (the reference control composed this
         step; at reset the one the first step will compose) and ``failure_code`` (the
         index of the cause in ``uuv_marl.sim.FAILURES``, 0 if none; the first failing
-        vehicle's cause when another vehicle ended the episode).
+        vehicle's cause when another vehicle ended the episode).  With ``flat_info=True``
+        ``step`` returns only these flat keys, every one a plain number — the form that
+        TorchRL's ``PettingZooWrapper`` needs (it turns each info key into a tensor).
 
         ## Arguments
 
@@ -201,7 +203,8 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         ``tau_max`` — action scale; ``**overrides`` — dotted scenario overrides
         (``duration=60``, ``disturbances__noise__enabled=True``, see
         :meth:`~uuv_marl.scenario.Scenario.replace`); ``max_cycles`` — truncate after this
-        many steps (``None``: the scenario duration).
+        many steps (``None``: the scenario duration); ``flat_info`` — ``True``: infos hold
+        only the flat numeric keys (``FLAT_INFO_KEYS``).
 
         ## Version History
 
@@ -224,11 +227,13 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         controller: str = "paper",
         tau_max=TAU_MAX,
         max_cycles: int | None = None,
+        flat_info: bool = False,
         **overrides,
     ):
         EzPickle.__init__(
-            self, scenario, mode, render_mode, alpha, controller, tau_max, max_cycles, **overrides
-        )
+            self, scenario, mode, render_mode, alpha, controller, tau_max, max_cycles, flat_info,
+            **overrides,
+        )  # fmt: skip
         self.render_mode = check_render_mode(render_mode)
         if max_cycles is not None and (
             isinstance(max_cycles, bool) or not isinstance(max_cycles, (int, np.integer))
@@ -236,6 +241,9 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         ):  # fmt: skip
             raise ValueError(f"max_cycles: must be None or an integer >= 1, got {max_cycles!r}")
         self.max_cycles = None if max_cycles is None else int(max_cycles)
+        if not isinstance(flat_info, (bool, np.bool_)):
+            raise ValueError(f"flat_info: must be True or False, got {flat_info!r}")
+        self.flat_info = bool(flat_info)
         sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
         self.batch = BatchEnv(sc, 1, mode, alpha, controller, tau_max, **overrides)
         self.scenario = self.batch.scenario
@@ -422,6 +430,8 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
                 "tau_ref_2": tr_l[i][2],
                 "failure_code": codes[i],
             }
+            if self.flat_info:
+                infos[a] = {k: infos[a][k] for k in FLAT_INFO_KEYS}
         terminations = dict.fromkeys(names, done_t)
         truncations = dict.fromkeys(names, done_f)
         if done_t or done_f:
