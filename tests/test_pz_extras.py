@@ -49,3 +49,27 @@ def test_flat_info_keys_in_reset_and_step():
             assert isinstance(code, int)
             assert FAILURES[code] == info["failure"].split(" (")[0]
     assert any(info["failure_code"] > 0 for info in infos.values())
+
+
+def test_flat_info_option_keeps_only_flat_keys():
+    """``flat_info=True`` (for TorchRL's PettingZooWrapper): same episode, only the flat keys."""
+    full = uuv_marl.parallel_env("paper_v0", mode="direct")
+    flat = uuv_marl.parallel_env("paper_v0", mode="direct", flat_info=True)
+    _, fi = full.reset(seed=3)
+    _, gi = flat.reset(seed=3)
+    assert fi == gi
+    rng = np.random.default_rng(0)
+    while full.agents:
+        act = {a: rng.uniform(-1, 1, 3) for a in full.agents}
+        o1, r1, t1, u1, fi = full.step(act)
+        o2, r2, t2, u2, gi = flat.step(act)
+        assert (r1, t1, u1) == (r2, t2, u2)
+        assert all(np.array_equal(o1[a], o2[a]) for a in o1)
+        for a in fi:
+            assert list(gi[a]) == list(FLAT_INFO_KEYS)
+            assert gi[a] == {k: fi[a][k] for k in FLAT_INFO_KEYS}
+            assert all(isinstance(v, (int, float)) for v in gi[a].values())
+    assert flat.agents == []
+    for bad in ("yes", 1, None):
+        with pytest.raises(ValueError, match="flat_info"):
+            uuv_marl.parallel_env("paper_v0", flat_info=bad)

@@ -1,5 +1,8 @@
 """TorchRL's own ``PettingZooWrapper`` around ``uuv_marl.parallel_env`` (``.[torchrl]``)."""
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -85,3 +88,18 @@ def test_full_info_is_what_the_wrapper_cannot_take():
 def test_flat_info_validated():
     with pytest.raises(ValueError, match="flat_info"):
         uuv_marl.parallel_env("paper_v0", flat_info="yes")
+
+
+def test_readme_snippet_runs():
+    """The README's TorchRL snippet ("Scaling out"), run as written."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    m = re.search(r"\*\*TorchRL\.\*\*.*?```python\n(.*?)```", readme, re.S)
+    assert m, "README: no TorchRL snippet"
+    ns = {}
+    exec(m.group(1), ns)
+    td = ns["td"]
+    assert td.batch_size == (STEPS,)
+    for k in FLAT_INFO_KEYS:
+        v = td["next", "uuv", "info", k].numpy()
+        assert v.shape == (STEPS, 5) and np.isfinite(v).all(), k
+    assert not td["next", "done"].any()
