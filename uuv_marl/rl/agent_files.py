@@ -129,3 +129,19 @@ def record_tuned_gains(out: str | os.PathLike, scenario: str) -> str | None:
     os.makedirs(Path(out) / TUNED_DIR, exist_ok=True)
     shutil.copyfile(src, Path(out) / rel)
     return rel
+
+
+def load_vecnormalize(zpath: str | os.PathLike, d: str | os.PathLike):
+    """The VecNormalize statistics saved with model ``zpath`` (``<model>_vecnormalize.pkl``,
+    else ``vecnormalize.pkl`` in agent directory ``d``), in eval mode; None if there are none."""
+    import pickle
+
+    base = os.path.splitext(os.fspath(zpath))[0]
+    for cand in (base + "_" + VECNORMALIZE, os.path.join(d, VECNORMALIZE)):
+        if os.path.exists(cand):
+            with open(cand, "rb") as f:
+                vn = pickle.load(f)
+            vn.training = False
+            vn.norm_reward = False
+            return vn
+    return None

@@ -64,7 +64,6 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
     used in eval mode) and ``config.json`` (algo, alpha, mode).  A directory whose
     ``config.json`` has ``"agent_kind": "rllib"`` is an RLlib agent (``uuv-marl train
     --backend rllib``), loaded by :func:`uuv_marl.rl.rllib.load_agent`."""
-    import pickle
 
     from uuv_marl.rl import agent_files as AF
 
@@ -98,15 +97,7 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
         return load_gated_agent(d, cfg, zpath)
     algo = cfg.get("algo") or ("sac" if "sac" in os.path.basename(d).lower() else "ppo")
     model = _algo_class(algo).load(zpath, device="cpu")
-    vn = None
-    base = os.path.splitext(zpath)[0]
-    for cand in (base + "_" + AF.VECNORMALIZE, os.path.join(d, AF.VECNORMALIZE)):
-        if os.path.exists(cand):
-            with open(cand, "rb") as f:
-                vn = pickle.load(f)
-            vn.training = False
-            vn.norm_reward = False
-            break
+    vn = AF.load_vecnormalize(zpath, d)
 
     def policy(obs: np.ndarray) -> np.ndarray:
         o = vn.normalize_obs(obs) if vn is not None else obs

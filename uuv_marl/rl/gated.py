@@ -243,21 +243,13 @@ def _mean_action_fn(model):
 
 def load_gated_agent(d: str, cfg_json: dict, zpath: str):
     """(GatedPolicy, info) for an agent directory written by ``train --distribution``."""
-    import pickle
-
     from stable_baselines3 import PPO, SAC
+
+    from uuv_marl.rl.agent_files import load_vecnormalize
 
     algo = cfg_json.get("algo", "ppo")
     model = {"ppo": PPO, "sac": SAC}[algo].load(zpath, device="cpu")
-    vn = None
-    base = os.path.splitext(zpath)[0]
-    for cand in (base + "_vecnormalize.pkl", os.path.join(d, "vecnormalize.pkl")):
-        if os.path.exists(cand):
-            with open(cand, "rb") as f:
-                vn = pickle.load(f)
-            vn.training = False
-            vn.norm_reward = False
-            break
+    vn = load_vecnormalize(zpath, d)
     cfg = GateConfig.from_dict(cfg_json["agent"])
     gains_data = None
     if cfg_json.get("base_gains"):
