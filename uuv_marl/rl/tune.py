@@ -211,12 +211,18 @@ def tune(
     timeout: float | None = None,
     progress: bool = True,
     label: str | None = None,
+    failure_weight: float = 0.0,
 ) -> dict[str, Any]:
     """Run (or resume) the Optuna search over ``units``; return the output dict (module doc).
 
     ``budget`` trials are added to the study (the paper gains are enqueued as the first
     trial of a new study).  ``storage`` is an Optuna storage URL (``sqlite:///file.db``) or
-    None for an in-memory study."""
+    None for an in-memory study.  ``failure_weight`` w adds w·max(0, f − f_paper) to a
+    unit's cost ratio, with f the trial's and f_paper the paper gains' failure rate on that
+    unit (0 = the plain mean cost ratio), so that gains which fail where the paper gains do
+    not are refused even when their survivors are cheap."""
+    if not (np.isfinite(failure_weight) and failure_weight >= 0.0):
+        raise ValueError(f"failure_weight must be a finite number >= 0, got {failure_weight!r}")
     import optuna
     from tqdm.auto import tqdm
 
@@ -247,10 +253,17 @@ def tune(
     )
     if n_done == 0:
         study.set_user_attr("units", [[sc.name, seeds] for sc, seeds in units])
+        study.set_user_attr("failure_weight", float(failure_weight))
         study.enqueue_trial(_params_of(base, base))
     elif study.user_attrs.get("units") != [[sc.name, seeds] for sc, seeds in units]:
         raise StudyMismatchError(
             f"storage {storage}: study {study_name!r} was run on other scenarios/seeds; "
+            "use another --storage or --study-name"
+        )
+    elif float(study.user_attrs.get("failure_weight", 0.0)) != float(failure_weight):
+        raise StudyMismatchError(
+            f"storage {storage}: study {study_name!r} was run with failure weight "
+            f"{study.user_attrs.get('failure_weight', 0.0):g}, not {failure_weight:g}; "
             "use another --storage or --study-name"
         )
 
@@ -263,7 +276,9 @@ def tune(
             m = _run_unit(sc, seeds, g)
             costs.append(m["mean_cost"])
             fails.append(m["failure_rate"])
-            ratios.append(m["mean_cost"] / paper_costs[j] if paper_costs[j] > 0 else 1.0)
+            r = m["mean_cost"] / paper_costs[j] if paper_costs[j] > 0 else 1.0
+            excess = max(0.0, m["failure_rate"] - paper[j]["failure_rate"])
+            ratios.append(r + failure_weight * excess)
             trial.report(float(np.mean(ratios)), j)
             if trial.should_prune():
                 raise optuna.TrialPruned()
@@ -296,7 +311,13 @@ def tune(
         if paper_costs.mean()
         else None,
         "cost_ratio": float(best.value),
-        "objective": "mean over units of cost(gains) / cost(paper gains)",
+        "objective": "mean over units of cost(gains) / cost(paper gains)"
+        + (
+            f" + {failure_weight:g} * max(0, failure rate - paper failure rate)"
+            if failure_weight
+            else ""
+        ),
+        "failure_weight": float(failure_weight),
         "failure_rate": float(np.mean(best.user_attrs["failure_rates"])),
         "paper_failure_rate": float(np.mean([m["failure_rate"] for m in paper])),
         "seeds": sorted({s for _, seeds in units for s in seeds}),
@@ -341,6 +362,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
             "--out agents/tuned/paper_disturbed_v0.json\n"
             "  uuv-marl tune --distribution mixed_v0 --budget 60 --scenarios 32 --episodes 4 "
             "--out agents/tuned/mixed_v0.json\n"
+            "  uuv-marl tune --distribution mixed_v1 --budget 80 --scenarios 48 --episodes 3 "
+            "--failure-weight 2 --out agents/tuned/mixed_v1.json\n"
             "  (run the same command again to resume the study and add --budget trials)\n"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -364,6 +387,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="Optuna storage: sqlite:///f.db, a .db file, or 'none' for in-memory "
                    "(default: <out without .json>.optuna.db)")  # fmt: skip
     p.add_argument("--study-name", default=None, help="default: the scenario/distribution name")
+    p.add_argument("--failure-weight", type=float, default=0.0, metavar="W",
+                   help="add W x (failure rate - paper gains' failure rate, if > 0) to each "
+                   "unit's cost ratio (default 0: the plain mean cost ratio)")  # fmt: skip
     p.add_argument("--timeout", type=float, default=None, help="stop adding trials after S s")
     p.add_argument("--duration", type=float, default=None, help="override duration, s")
     p.add_argument("--out", default=None, metavar="FILE",
@@ -392,6 +418,10 @@ def _run(args: argparse.Namespace) -> int:
             raise CLIError(f"--{name} must be >= 1, got {getattr(args, name)}")
     if args.duration is not None and not args.duration > 0:
         raise CLIError(f"--duration must be > 0, got {args.duration:g}")
+    if not (math.isfinite(args.failure_weight) and args.failure_weight >= 0):
+        raise CLIError(
+            f"--failure-weight must be a finite number >= 0, got {args.failure_weight:g}"
+        )
     n_ep = args.episodes * (args.batches if args.distribution is None else 1)
     lo, hi = args.seed0, args.seed0 + n_ep
     for a, b in RESERVED:
@@ -438,6 +468,7 @@ def _run(args: argparse.Namespace) -> int:
             timeout=args.timeout,
             progress=not args.no_progress,
             label=label,
+            failure_weight=args.failure_weight,
         )
     except StudyMismatchError as exc:
         raise CLIError(str(exc)) from exc
