@@ -30,6 +30,7 @@ from numba import njit, prange
 from numba.core.compiler import CompilerBase, DefaultPassBuilder
 
 from uuv_marl.control import layout as L
+from uuv_marl.control.guard import pitch_guard
 from uuv_marl.control.paper import paper_control
 from uuv_marl.control.pid import pid_control
 from uuv_marl.dynamics import plant_params, rk4_vehicle
@@ -115,6 +116,7 @@ def _vehicle_control(b, i, eta, nu, C, D, Pm, G, br, kd, cf, ns, ce, noise, sigm
             Pm, G[i], C[b, i], mx, my, mz, mth, mps, mu, mv, mw, mq, mr, ce[b, i],
             br[i], kd[i], cf[i], ns[i], dt, D[b, i],
         )  # fmt: skip
+        My = pitch_guard(My, mth, G[i])
     tr = tau_ref[b, i]
     tr[0] = Tx
     tr[1] = My

@@ -58,3 +58,20 @@ mixed_v0:
   eval_freq: 1000000
   checkpoint_freq: 1000000
   max_wall_s: 2900
+
+# `uuv-marl train --distribution mixed_v1`: the generalist of round 2 (agents/generalist).
+# Same design as mixed_v0; base law = agents/tuned/mixed_v1.json (tuned with the pitch guard
+# on); 20 selection draws; 3 runs side by side on the 2 cores fit max_wall_s = 55 min.
+mixed_v1:
+  n_timesteps: 14000000  # sets the learning-rate decay; max_wall_s normally ends the run first
+  gate: {e0_m: 2.0, phi0_rad: 0.5, power: 2.0, filter_steps: 200.0}
+  abs_error_weight: 0.5
+  slot_vehicles: [2, 3, 4, 5, 6, 7, 8]
+  slot_repeats: 4
+  n_steps: 128
+  batch_size: 2560
+  select_scenarios: 20
+  select_episodes: 2
+  eval_freq: 1500000
+  checkpoint_freq: 1500000
+  max_wall_s: 3300

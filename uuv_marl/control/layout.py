@@ -24,7 +24,10 @@ ELL = 20  # ℓ_i: γ_i = s_i / ℓ_i
 LIM_TX, LIM_MY, LIM_MZ = 21, 22, 23  # actuator limits known to the controller
 # PID comparison autopilot (uuv_marl.control.pid)
 KP_PSI, KI_PSI, KD_PSI, KP_TH, KI_TH, KD_TH, KP_U, KI_U, LOOKAHEAD, KC_PID = range(24, 34)
-NG = 34
+# pitch-attitude guard (uuv_marl.control.guard): angle θ_g (rad, inf = off), ramp width
+# Δθ (rad) and guard moment M_g (N·m)
+PG_TH, PG_W, PG_M = 34, 35, 36
+NG = 37
 
 # ---- controller state C (B, N, NC)
 C_TAU, C_S, C_R1F, C_Q1F, C_VDF, C_IPSI, C_ITH, C_IU = range(8)
@@ -111,5 +114,8 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
         for k in ("kp_psi", "ki_psi", "kd_psi", "kp_theta", "ki_theta", "kd_theta", "kp_u", "ki_u")
         + ("lookahead", "kc")
     ]
+    G[:, PG_TH] = np.inf  # pitch guard off (uuv_marl.control.guard)
+    G[:, PG_W] = 1.0
+    G[:, PG_M] = 0.0
     check_los_gains(G)
     return G

@@ -30,6 +30,7 @@ from numba import njit
 
 from uuv_marl import params as P_
 from uuv_marl.control import layout as L
+from uuv_marl.control.guard import pitch_guard
 from uuv_marl.control.paper import paper_control
 from uuv_marl.control.pid import pid_control
 from uuv_marl.graph import CommGraph
@@ -79,6 +80,7 @@ def _act(
                 Pm, G[i], C[i], e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], n[3], n[4],
                 ce[i], br[i], kd[i], cf[i], ns[i], dt, D[i],
             )  # fmt: skip
+            My = pitch_guard(My, e[3], G[i])
         tau[i, 0] = Tx
         tau[i, 1] = My
         tau[i, 2] = Mz

@@ -142,6 +142,12 @@ def run_episodes(
             t_end = t + 1
             break
     live, rew, Y, Z, W, G, TAU = (x[:t_end] for x in (live, rew, Y, Z, W, G, TAU))
+    # an episode that has ended keeps being stepped with the batch and may run off to huge
+    # or non-finite values: zero its records so that 0 · inf never turns a metric into NaN
+    dead = ~live
+    for x in (rew, Y, Z, W, G):
+        x[dead] = 0.0
+    TAU[dead] = 0.0
     lf = live.astype(np.float64)
     cost = -(rew * lf).sum(axis=0)
     n = np.maximum(lf.sum(axis=0), 1)

@@ -301,7 +301,8 @@ def train_mixed(
     )
     base_gains = base_gains or hp.get("base_gains")
     if base_gains is None and distribution is not None:
-        base_gains = os.path.join("agents", "tuned", f"{distribution}.json")
+        # the bundled tuned gains of the distribution (package data, never the cwd)
+        base_gains = str(AF.bundled_tuned_file(dist.name))
     gains_data = None
     if base_gains:
         if not os.path.exists(base_gains):

@@ -85,11 +85,33 @@ def paper_gains(scenario) -> dict[str, float]:
     }
 
 
+#: optional, not searched: the pitch-attitude guard (uuv_marl.control.guard); absent = off
+GUARD_KEYS = ("pitch_guard_deg", "pitch_guard_width_deg", "pitch_guard_moment")
+GUARD_WIDTH_DEG = 15.0
+
+
 def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
-    """Packed gains G of ``scenario`` with the searched gains ``g`` substituted."""
+    """Packed gains G of ``scenario`` with the searched gains ``g`` substituted.
+
+    With ``g["pitch_guard_deg"]`` the pitch guard is switched on at that angle (ramp
+    ``pitch_guard_width_deg``, default 15°; moment ``pitch_guard_moment``, default the
+    residual scale τ_max of M_y)."""
     from uuv_marl.control import layout as L
+    from uuv_marl.residual import TAU_MAX
 
     G = L.pack_gains(scenario).copy()
+    if g.get("pitch_guard_deg") is not None:
+        th, w = float(g["pitch_guard_deg"]), float(g.get("pitch_guard_width_deg", GUARD_WIDTH_DEG))
+        m = float(g.get("pitch_guard_moment", TAU_MAX[1]))
+        if not (0.0 < th < 90.0):
+            raise ValueError(f"pitch_guard_deg must be in (0, 90), got {th:g}")
+        if not (w > 0.0 and np.isfinite(w)):
+            raise ValueError(f"pitch_guard_width_deg must be a finite number > 0, got {w:g}")
+        if not (m >= 0.0 and np.isfinite(m)):
+            raise ValueError(f"pitch_guard_moment must be a finite number >= 0, got {m:g}")
+        G[:, L.PG_TH] = math.radians(th)
+        G[:, L.PG_W] = math.radians(w)
+        G[:, L.PG_M] = m
     G[:, L.K1] = g["k1"]
     G[:, L.K2] = g["k2"]
     G[:, L.EPS1] = g["eps1"]
@@ -212,6 +234,7 @@ def tune(
     progress: bool = True,
     label: str | None = None,
     failure_weight: float = 0.0,
+    fixed: dict[str, float] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the Optuna search over ``units``; return the output dict (module doc).
 
@@ -220,7 +243,9 @@ def tune(
     None for an in-memory study.  ``failure_weight`` w adds w·max(0, f − f_paper) to a
     unit's cost ratio, with f the trial's and f_paper the paper gains' failure rate on that
     unit (0 = the plain mean cost ratio), so that gains which fail where the paper gains do
-    not are refused even when their survivors are cheap."""
+    not are refused even when their survivors are cheap.  ``fixed`` (e.g.
+    ``{"pitch_guard_deg": 45}``) is added to every trial's gains, not searched; the paper-gain
+    reference costs are computed without it."""
     if not (np.isfinite(failure_weight) and failure_weight >= 0.0):
         raise ValueError(f"failure_weight must be a finite number >= 0, got {failure_weight!r}")
     import optuna
@@ -254,11 +279,17 @@ def tune(
     if n_done == 0:
         study.set_user_attr("units", [[sc.name, seeds] for sc, seeds in units])
         study.set_user_attr("failure_weight", float(failure_weight))
+        study.set_user_attr("fixed", fixed)
         study.enqueue_trial(_params_of(base, base))
     elif study.user_attrs.get("units") != [[sc.name, seeds] for sc, seeds in units]:
         raise StudyMismatchError(
             f"storage {storage}: study {study_name!r} was run on other scenarios/seeds; "
             "use another --storage or --study-name"
+        )
+    elif study.user_attrs.get("fixed", {}) != fixed:
+        raise StudyMismatchError(
+            f"storage {storage}: study {study_name!r} was run with fixed gains "
+            f"{study.user_attrs.get('fixed', {})}, not {fixed}; use another --storage or --study-name"
         )
     elif float(study.user_attrs.get("failure_weight", 0.0)) != float(failure_weight):
         raise StudyMismatchError(
@@ -269,8 +300,10 @@ def tune(
 
     bar = tqdm(total=budget, desc="tune", disable=not progress)
 
+    fixed = dict(fixed or {})
+
     def objective(trial) -> float:
-        g = _suggest(trial, base)
+        g = dict(_suggest(trial, base), **fixed)
         ratios, costs, fails = [], [], []
         for j, (sc, seeds) in enumerate(units):
             m = _run_unit(sc, seeds, g)
@@ -303,7 +336,10 @@ def tune(
     return {
         "name": "analytic_tuned",
         "scenario": label or units[0][0].name,
-        "gains": {k: float(g[k]) for k in GAIN_NAMES},
+        "gains": {
+            **{k: float(g[k]) for k in GAIN_NAMES},
+            **{k: float(v) for k, v in fixed.items()},
+        },
         "paper_gains": {k: float(base[k]) for k in GAIN_NAMES},
         "cost": float(costs.mean()),
         "paper_cost": float(paper_costs.mean()),
@@ -342,7 +378,10 @@ def tune(
                 "state": t.state.name.lower(),
                 "value": t.value,
                 "units_run": len(t.intermediate_values),
-                "gains": {k: float(v) for k, v in gains_from_params(t.params, base).items()},
+                "gains": {
+                    **{k: float(v) for k, v in gains_from_params(t.params, base).items()},
+                    **fixed,
+                },
             }
             for t in study.trials
             if t.params
@@ -390,6 +429,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--failure-weight", type=float, default=0.0, metavar="W",
                    help="add W x (failure rate - paper gains' failure rate, if > 0) to each "
                    "unit's cost ratio (default 0: the plain mean cost ratio)")  # fmt: skip
+    p.add_argument("--pitch-guard", type=float, default=None, metavar="DEG",
+                   help="switch the pitch-attitude guard on at DEG degrees of pitch in every "
+                   "trial (uuv_marl.control.guard; not searched; default off)")  # fmt: skip
     p.add_argument("--timeout", type=float, default=None, help="stop adding trials after S s")
     p.add_argument("--duration", type=float, default=None, help="override duration, s")
     p.add_argument("--out", default=None, metavar="FILE",
@@ -422,6 +464,8 @@ def _run(args: argparse.Namespace) -> int:
         raise CLIError(
             f"--failure-weight must be a finite number >= 0, got {args.failure_weight:g}"
         )
+    if args.pitch_guard is not None and not (0.0 < args.pitch_guard < 90.0):
+        raise CLIError(f"--pitch-guard must be in (0, 90) degrees, got {args.pitch_guard:g}")
     n_ep = args.episodes * (args.batches if args.distribution is None else 1)
     lo, hi = args.seed0, args.seed0 + n_ep
     for a, b in RESERVED:
@@ -469,6 +513,7 @@ def _run(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
             label=label,
             failure_weight=args.failure_weight,
+            fixed=None if args.pitch_guard is None else {"pitch_guard_deg": args.pitch_guard},
         )
     except StudyMismatchError as exc:
         raise CLIError(str(exc)) from exc
