@@ -1,0 +1,26 @@
+"""Path kind ``helix``: a helix about a vertical axis."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uuv_marl.paths.base import Path, _arc_coef
+from uuv_marl.paths.layout import KIND_ARC
+
+
+class HelixPath(Path):
+    """Helix about a vertical axis; τ is the turning angle (rad), so |p′| = √(R² + (pitch/2π)²).
+
+    ``pitch`` is the depth gained per turn (z down, may be negative or zero).
+    """
+
+    kind = "helix"
+
+    def __init__(self, center, radius, pitch, turns, phase=0.0, clockwise=False):
+        om = -1.0 if clockwise else 1.0
+        c = _arc_coef(center, radius, om, phase, pitch / (2 * np.pi))
+        c[0, 0] = center[0]
+        spec = {"kind": self.kind, "center": [float(x) for x in center], "radius": float(radius),
+                "pitch": float(pitch), "turns": float(turns), "phase": float(phase),
+                "clockwise": bool(clockwise)}  # fmt: skip
+        super().__init__([0.0, 2 * np.pi * turns], [KIND_ARC], c[None], spec)

@@ -1,0 +1,31 @@
+"""Path kind ``polynomial``: the paper's family, degree ≤ 4 per coordinate."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from uuv_marl.errors import PathSpecError
+from uuv_marl.paths.base import Path
+from uuv_marl.paths.layout import KIND_POLY, MAX_DEG
+
+
+class PolynomialPath(Path):
+    """Paper family: p(τ) = Σ_k c_k τ^k + offset, degree ≤ 4, τ ∈ [0, τ_max] (paper §5)."""
+
+    kind = "polynomial"
+
+    def __init__(self, coeffs: Sequence[Sequence[float]], tau_max: float, offset=(0.0, 0.0, 0.0)):
+        c = np.zeros((1, 3, 5))
+        if len(coeffs) != 3:
+            raise PathSpecError("path.coeffs", "must have 3 rows (x, y, z)")
+        for d in range(3):
+            row = np.asarray(coeffs[d], dtype=np.float64)
+            if row.ndim != 1 or not 1 <= row.shape[0] <= MAX_DEG:
+                raise PathSpecError("path.coeffs", f"row {d} must have 1..{MAX_DEG} coefficients")
+            c[0, d, : row.shape[0]] = row
+        c[0, :, 0] += np.asarray(offset, dtype=np.float64)
+        spec = {"kind": self.kind, "coeffs": [list(map(float, r)) for r in coeffs],
+                "tau_max": float(tau_max), "offset": [float(x) for x in offset]}  # fmt: skip
+        super().__init__([0.0, float(tau_max)], [KIND_POLY], c, spec)

@@ -1,0 +1,49 @@
+"""Path kind ``spline``: a C² cubic spline through or near waypoints."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uuv_marl.errors import PathSpecError
+from uuv_marl.paths.base import Path
+from uuv_marl.paths.layout import KIND_POLY
+
+
+class SplinePath(Path):
+    """C² cubic spline through (``smoothing`` = 0) or near waypoints, chord-length τ.
+
+    Interpolation uses :class:`scipy.interpolate.CubicSpline` (not-a-knot); smoothing
+    uses :func:`scipy.interpolate.make_smoothing_spline` with ``lam = smoothing``.
+    """
+
+    kind = "spline"
+
+    def __init__(self, waypoints, smoothing: float = 0.0):
+        from scipy.interpolate import CubicSpline, PPoly, make_smoothing_spline
+
+        W = np.asarray(waypoints, dtype=np.float64)
+        if W.ndim != 2 or W.shape[1] != 3 or W.shape[0] < 4:
+            raise PathSpecError("path.waypoints", "must be a list of at least 4 points [x, y, z]")
+        chord = np.linalg.norm(np.diff(W, axis=0), axis=1)
+        if np.any(chord <= 0):
+            raise PathSpecError("path.waypoints", "consecutive waypoints must differ")
+        t = np.concatenate([[0.0], np.cumsum(chord)])
+        if smoothing > 0:
+            pp = [
+                PPoly.from_spline(make_smoothing_spline(t, W[:, d], lam=smoothing))
+                for d in range(3)
+            ]
+        else:
+            pp = [CubicSpline(t, W[:, d]) for d in range(3)]
+        x = pp[0].x
+        keep = np.nonzero(np.diff(x) > 0)[0]  # drop zero-length knot intervals
+        breaks = np.concatenate([x[keep], [x[keep[-1] + 1]]])
+        coefs = np.zeros((len(keep), 3, 5))
+        for d in range(3):
+            assert np.array_equal(pp[d].x, x)
+            c = pp[d].c[:, keep]  # highest power first, local variable (τ − x_k)
+            k = c.shape[0]
+            for j in range(k):
+                coefs[:, d, j] = c[k - 1 - j]
+        spec = {"kind": self.kind, "waypoints": W.tolist(), "smoothing": float(smoothing)}
+        super().__init__(breaks, [KIND_POLY] * len(keep), coefs, spec)
