@@ -3,8 +3,9 @@
 - ``.. uuv-obs-table::`` — the observation table, from
   :data:`uuv_marl.envs.observation.OBS_LAYOUT`;
 - ``.. uuv-scenario-reference::`` — every table and key of a scenario file, from the
-  validation specs of :mod:`uuv_marl.scenario` (``PATH_KINDS`` and the table specs); the
-  "allowed" column is the message the validator gives for a bad value;
+  validation specs of :mod:`uuv_marl.scenario` (the table specs) and the path-kind registry
+  (:func:`uuv_marl.paths.registry.path_kinds`: each kind's spec, docs line and minimal
+  example); the "allowed" column is the message the validator gives for a bad value;
 - ``.. uuv-cli-reference::`` — ``--help`` of every ``uuv-marl`` sub-command, from the
   argparse parsers of :mod:`uuv_marl.cli` (including commands registered in other modules).
 
@@ -212,6 +213,8 @@ class ScenarioReference(Directive):
 
     def run(self):
         from uuv_marl import scenario as S
+        from uuv_marl.paths.registry import path_kinds
+        from uuv_marl.scenario.toml_writer import _toml_value
 
         out = []
         top = nodes.paragraph()
@@ -283,13 +286,19 @@ class ScenarioReference(Directive):
             )
         )
         kinds = []
-        for kind, info in S.PATH_KINDS.items():
+        for kind in path_kinds().values():  # spec, class and docs line of each kind's module
+            example = nodes.paragraph()
+            example += nodes.Text("Minimal example: ")
+            example += nodes.literal(
+                text="path = " + _toml_value({"kind": kind.name, **kind.example})
+            )
             kinds.append(
                 _section(
-                    f'path kind "{kind}"',
-                    f"path-kind-{kind}",
-                    nodes.paragraph(text=info["description"].replace("`", "")),
-                    _spec_table(S._PATH_SPECS[kind], f"vehicles[i].path.{kind}"),
+                    f'path kind "{kind.name}"',
+                    f"path-kind-{kind.name}",
+                    nodes.paragraph(text=kind.doc.replace("`", "")),
+                    _spec_table(kind.spec, f"vehicles[i].path.{kind.name}"),
+                    example,
                 )
             )
         out.append(
@@ -301,7 +310,7 @@ class ScenarioReference(Directive):
                 nodes.paragraph(
                     text=(
                         "path is an inline table with kind = one of "
-                        + ", ".join(S.PATH_KINDS)
+                        + ", ".join(path_kinds())
                         + " and that kind's keys:"
                     )
                 ),

@@ -6,12 +6,11 @@ from __future__ import annotations
 from typing import Any
 
 from uuv_marl.errors import GraphError, ScenarioError
+from uuv_marl.paths.registry import parse_path_spec
 from uuv_marl.scenario.schema import (
     _CONTROLLER_SPEC,
     _DISTURBANCE_SPECS,
-    _PATH_SPECS,
     _VEHICLE_KEYS,
-    PATH_KINDS,
 )
 from uuv_marl.scenario.types import (
     ControllerGains,
@@ -21,7 +20,6 @@ from uuv_marl.scenario.types import (
     VehicleSpec,
 )
 from uuv_marl.validators import (
-    _REQUIRED,
     _check_keys,
     _fmt,
     _int,
@@ -30,32 +28,13 @@ from uuv_marl.validators import (
     _parse_simple,
     _pos,
     _seq,
-    _str,
     _table,
     _vec,
 )
 
 
 def _parse_path(raw: Any, fld: str) -> PathSpec:
-    d = _table(raw, fld)
-    if "kind" not in d:
-        raise ScenarioError(_join(fld, "kind"), f"required; one of {', '.join(PATH_KINDS)}")
-    kind = _str(d["kind"], _join(fld, "kind"))
-    if kind not in _PATH_SPECS:
-        raise ScenarioError(
-            _join(fld, "kind"), f"unknown path kind {kind!r}; known kinds: {', '.join(PATH_KINDS)}"
-        )
-    spec = _PATH_SPECS[kind]
-    body = {k: v for k, v in d.items() if k != "kind"}
-    _check_keys(body, ["kind", *spec], fld)
-    params = {}
-    for key, (parse, default) in spec.items():
-        if key in body:
-            params[key] = parse(body[key], _join(fld, key))
-        elif default is _REQUIRED:
-            raise ScenarioError(_join(fld, key), f"required for path kind {kind!r}; missing")
-        else:
-            params[key] = default
+    kind, params = parse_path_spec(raw, fld)  # the kind's spec in uuv_marl.paths.registry
     return PathSpec(kind=kind, params=tuple(sorted(params.items())))
 
 

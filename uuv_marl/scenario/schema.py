@@ -8,6 +8,7 @@ import dataclasses
 from typing import Any
 
 from uuv_marl.errors import ScenarioError
+from uuv_marl.paths.registry import path_kinds
 from uuv_marl.scenario.types import (
     Comm,
     ControllerGains,
@@ -21,19 +22,15 @@ from uuv_marl.scenario.types import (
 from uuv_marl.validators import (
     _REQUIRED,
     _bool,
-    _coeffs,
     _fmt,
     _int,
     _nonneg,
-    _nonzero_vec3,
     _num,
     _opt_num,
     _pos,
     _prob,
     _Spec,
     _str,
-    _vec3,
-    _waypoints,
 )
 
 PARAM_SETS = ("completed", "paper-literal")
@@ -42,54 +39,13 @@ PARAM_SETS = ("completed", "paper-literal")
 # Paths
 # --------------------------------------------------------------------------------------
 
-_PATH_SPECS: dict[str, _Spec] = {
-    "polynomial": {
-        "coeffs": (_coeffs, _REQUIRED),
-        "offset": (_vec3, (0.0, 0.0, 0.0)),
-        "tau_max": (_pos, _REQUIRED),
-    },
-    "line": {
-        "start": (_vec3, _REQUIRED),
-        "direction": (_nonzero_vec3, _REQUIRED),
-        "length": (_pos, _REQUIRED),
-    },
-    "helix": {
-        "center": (_vec3, _REQUIRED),
-        "radius": (_pos, _REQUIRED),
-        "pitch": (_num, _REQUIRED),
-        "turns": (_pos, _REQUIRED),
-        "phase": (_num, 0.0),
-        "clockwise": (_bool, False),
-    },
-    "lawnmower": {
-        "origin": (_vec3, _REQUIRED),
-        "heading": (_num, 0.0),
-        "leg_length": (_pos, _REQUIRED),
-        "spacing": (_pos, _REQUIRED),
-        "n_legs": (lambda v, f: _int(v, f, ge=1), _REQUIRED),
-        "depth_step": (_num, 0.0),
-    },
-    "spline": {
-        "waypoints": (_waypoints, _REQUIRED),
-        "smoothing": (_nonneg, 0.0),
-    },
-}
-
-_PATH_DOCS = {
-    "polynomial": "p(τ) = offset + Σ_k coeffs[axis][k] τ^k for τ in [0, tau_max] (paper §5)",
-    "line": "p(τ) = start + τ·direction/|direction| for τ in [0, length]",
-    "helix": "circle of `radius` about `center` (+z = down), descending `pitch` m per turn",
-    "lawnmower": "`n_legs` parallel legs of `leg_length`, `spacing` apart, from `origin`",
-    "spline": "cubic spline (scipy) through `waypoints`; smoothing 0 = interpolating",
-}
+# One entry per kind registered in uuv_marl.paths.registry (each kind's module in
+# uuv_marl/paths/kinds/ holds its spec, class and docs line).
+_PATH_SPECS: dict[str, _Spec] = {name: dict(k.spec) for name, k in path_kinds().items()}
 
 PATH_KINDS: dict[str, dict[str, Any]] = {
-    kind: {
-        "required": tuple(k for k, (_, d) in spec.items() if d is _REQUIRED),
-        "optional": {k: d for k, (_, d) in spec.items() if d is not _REQUIRED},
-        "description": _PATH_DOCS[kind],
-    }
-    for kind, spec in _PATH_SPECS.items()
+    name: {"required": k.required, "optional": k.optional, "description": k.doc}
+    for name, k in path_kinds().items()
 }
 
 

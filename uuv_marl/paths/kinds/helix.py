@@ -6,6 +6,8 @@ import numpy as np
 
 from uuv_marl.paths.base import Path, _arc_coef
 from uuv_marl.paths.layout import KIND_ARC
+from uuv_marl.paths.registry import PathKind, register
+from uuv_marl.validators import _REQUIRED, _bool, _num, _pos, _vec3
 
 
 class HelixPath(Path):
@@ -24,3 +26,22 @@ class HelixPath(Path):
                 "pitch": float(pitch), "turns": float(turns), "phase": float(phase),
                 "clockwise": bool(clockwise)}  # fmt: skip
         super().__init__([0.0, 2 * np.pi * turns], [KIND_ARC], c[None], spec)
+
+
+KIND = register(
+    PathKind(
+        name="helix",
+        cls=HelixPath,
+        spec={
+            "center": (_vec3, _REQUIRED),
+            "radius": (_pos, _REQUIRED),
+            "pitch": (_num, _REQUIRED),
+            "turns": (_pos, _REQUIRED),
+            "phase": (_num, 0.0),
+            "clockwise": (_bool, False),
+        },
+        doc="circle of `radius` about `center` (+z = down), descending `pitch` m per turn",
+        example={"center": [0.0, 0.0, 10.0], "radius": 40.0, "pitch": 5.0, "turns": 2.0},
+        order=2,
+    )
+)

@@ -6,6 +6,8 @@ import numpy as np
 
 from uuv_marl.paths.base import Path, _arc_coef
 from uuv_marl.paths.layout import KIND_ARC, KIND_POLY
+from uuv_marl.paths.registry import PathKind, register
+from uuv_marl.validators import _REQUIRED, _int, _num, _pos, _vec3
 
 
 class LawnmowerPath(Path):
@@ -51,3 +53,22 @@ class LawnmowerPath(Path):
                 "n_legs": int(n_legs), "heading": float(heading),
                 "depth_step": float(depth_step)}  # fmt: skip
         super().__init__(breaks, kinds, np.array(coefs), spec)
+
+
+KIND = register(
+    PathKind(
+        name="lawnmower",
+        cls=LawnmowerPath,
+        spec={
+            "origin": (_vec3, _REQUIRED),
+            "heading": (_num, 0.0),
+            "leg_length": (_pos, _REQUIRED),
+            "spacing": (_pos, _REQUIRED),
+            "n_legs": (lambda v, f: _int(v, f, ge=1), _REQUIRED),
+            "depth_step": (_num, 0.0),
+        },
+        doc="`n_legs` parallel legs of `leg_length`, `spacing` apart, from `origin`",
+        example={"origin": [0.0, 0.0, 10.0], "leg_length": 150.0, "spacing": 40.0, "n_legs": 3},
+        order=3,
+    )
+)

@@ -7,6 +7,8 @@ import numpy as np
 from uuv_marl.errors import PathSpecError
 from uuv_marl.paths.base import Path
 from uuv_marl.paths.layout import KIND_POLY
+from uuv_marl.paths.registry import PathKind, register
+from uuv_marl.validators import _REQUIRED, _nonzero_vec3, _pos, _vec3
 
 
 class LinePath(Path):
@@ -26,3 +28,19 @@ class LinePath(Path):
         spec = {"kind": self.kind, "start": [float(x) for x in start],
                 "direction": [float(x) for x in direction], "length": float(length)}  # fmt: skip
         super().__init__([0.0, float(length)], [KIND_POLY], c, spec)
+
+
+KIND = register(
+    PathKind(
+        name="line",
+        cls=LinePath,
+        spec={
+            "start": (_vec3, _REQUIRED),
+            "direction": (_nonzero_vec3, _REQUIRED),
+            "length": (_pos, _REQUIRED),
+        },
+        doc="p(τ) = start + τ·direction/|direction| for τ in [0, length]",
+        example={"start": [0.0, 0.0, 10.0], "direction": [1.0, 0.0, 0.0], "length": 200.0},
+        order=1,
+    )
+)

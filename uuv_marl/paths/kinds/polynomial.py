@@ -9,6 +9,8 @@ import numpy as np
 from uuv_marl.errors import PathSpecError
 from uuv_marl.paths.base import Path
 from uuv_marl.paths.layout import KIND_POLY, MAX_DEG
+from uuv_marl.paths.registry import PathKind, register
+from uuv_marl.validators import _REQUIRED, _coeffs, _pos, _vec3
 
 
 class PolynomialPath(Path):
@@ -29,3 +31,19 @@ class PolynomialPath(Path):
         spec = {"kind": self.kind, "coeffs": [list(map(float, r)) for r in coeffs],
                 "tau_max": float(tau_max), "offset": [float(x) for x in offset]}  # fmt: skip
         super().__init__([0.0, float(tau_max)], [KIND_POLY], c, spec)
+
+
+KIND = register(
+    PathKind(
+        name="polynomial",
+        cls=PolynomialPath,
+        spec={
+            "coeffs": (_coeffs, _REQUIRED),
+            "offset": (_vec3, (0.0, 0.0, 0.0)),
+            "tau_max": (_pos, _REQUIRED),
+        },
+        doc="p(τ) = offset + Σ_k coeffs[axis][k] τ^k for τ in [0, tau_max] (paper §5)",
+        example={"coeffs": [[0.0, 1.0], [0.0, 0.5, 1e-3], [0.0]], "tau_max": 100.0},
+        order=0,
+    )
+)

@@ -7,6 +7,8 @@ import numpy as np
 from uuv_marl.errors import PathSpecError
 from uuv_marl.paths.base import Path
 from uuv_marl.paths.layout import KIND_POLY
+from uuv_marl.paths.registry import PathKind, register
+from uuv_marl.validators import _REQUIRED, _nonneg, _waypoints
 
 
 class SplinePath(Path):
@@ -47,3 +49,25 @@ class SplinePath(Path):
                 coefs[:, d, j] = c[k - 1 - j]
         spec = {"kind": self.kind, "waypoints": W.tolist(), "smoothing": float(smoothing)}
         super().__init__(breaks, [KIND_POLY] * len(keep), coefs, spec)
+
+
+KIND = register(
+    PathKind(
+        name="spline",
+        cls=SplinePath,
+        spec={
+            "waypoints": (_waypoints, _REQUIRED),
+            "smoothing": (_nonneg, 0.0),
+        },
+        doc="cubic spline (scipy) through `waypoints`; smoothing 0 = interpolating",
+        example={
+            "waypoints": [
+                [0.0, 0.0, 10.0],
+                [50.0, 10.0, 11.0],
+                [100.0, 0.0, 12.0],
+                [150.0, -10.0, 12.0],
+            ]
+        },
+        order=4,
+    )
+)
