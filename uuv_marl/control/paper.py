@@ -1,6 +1,7 @@
-"""The paper's controller, corrected (docs/controller.md): LOS guidance (4)-(5), virtual target
-(8), kinematic laws (6)-(7), dynamic-surface version of (24)-(25), speed law (26) and the
-coordination law (40).
+"""The paper's controller, corrected (docs/controller.md): LOS guidance (4)-(5) and their
+rates, the error rates (3), the sideslip and attack-angle rates, virtual target (8), kinematic
+laws (6)-(7), dynamic-surface version of (24)-(25), speed law (26) and the coordination law
+(40).
 
 All functions are scalar numba kernels for one vehicle; the batched simulator calls them
 inside a compiled loop.  The controller reads only what a real vehicle has: its own
@@ -37,6 +38,67 @@ def los_pitch(k2, eps2, z1):
     dA = k2 * (eps2 - z1 * z1) / (den * den)
     A = min(max(A, -1.0), 1.0)
     return math.asin(A), A, dA
+
+
+@njit(cache=True, inline="always")
+def los_yaw_rate(dA, A, y1dot):
+    """Time derivative of the LOS yaw angle (4), the δ̇ψ of (6):
+    δ̇ψ = −(∂A_y/∂y1) ẏ1 / √(1 − A_y²) (docs/controller.md, LOS rates), with A_y and ∂A_y/∂y1
+    from :func:`los_yaw` and ẏ1 from :func:`error_rates`."""
+    return -dA * y1dot / math.sqrt(max(1.0 - A * A, 1e-12))
+
+
+@njit(cache=True, inline="always")
+def los_pitch_rate(dA, A, z1dot):
+    """Time derivative of the LOS pitch angle (5), the δ̇θ of (7):
+    δ̇θ = (∂A_z/∂z1) ż1 / √(1 − A_z²) (docs/controller.md, LOS rates), with A_z and ∂A_z/∂z1
+    from :func:`los_pitch` and ż1 from :func:`error_rates`."""
+    return dA * z1dot / math.sqrt(max(1.0 - A * A, 1e-12))
+
+
+@njit(cache=True, inline="always")
+def error_rates(xd, yd, zd, dx, dy, dz, sp, sdot, c1, c2, cpf, spf, ctf, stf, x1, y1, z1):
+    """Cross-track and vertical error rates (ẏ1, ż1) of the error kinematics (3), corrected
+    (docs/model.md, Path frame and errors (3)): ė = R_Fᵀ(ṗ − t̂ ṡ) − ω_F × e with
+    ω_F = ṡ(−c1 sin θ_F, c2, c1 cos θ_F).
+
+    (xd, yd, zd) = ṗ is the NED velocity, (dx, dy, dz) = p′ and ``sp`` = |p′| at the target,
+    so t̂ = p′/|p′|; (cpf, spf, ctf, stf) are cos/sin of ψ_F and θ_F; (x1, y1, z1) = e.
+    """
+    tx_ = dx / sp
+    ty_ = dy / sp
+    tz_ = dz / sp
+    rx = xd - tx_ * sdot
+    ry = yd - ty_ * sdot
+    rz = zd - tz_ * sdot
+    wx = -c1 * stf * sdot
+    wy = c2 * sdot
+    wz = c1 * ctf * sdot
+    y1dot = -spf * rx + cpf * ry - (wz * x1 - wx * z1)
+    z1dot = cpf * stf * rx + spf * stf * ry + ctf * rz - (wx * y1 - wy * x1)
+    return y1dot, z1dot
+
+
+@njit(cache=True, inline="always")
+def sideslip_rates(udot, vdot, wdot, q, a, b, h, v, ct, st, vbar):
+    """The sideslip-angle rate β̇ of (3)/(6) and the attack-angle rate α̇ of (3)/(7),
+    analytic (docs/controller.md, Kinematic laws (6), (7)).
+
+    With a = u cθ + w sθ, b = −u sθ + w cθ (:func:`uuv_marl.frame.target_errors`):
+    ȧ = u̇ cθ + ẇ sθ + b q, β̇ = (a v̇ − v ȧ)/(a² + v²); with n = −b and h = √(a² + v²):
+    ṅ = u̇ sθ − ẇ cθ + a q, ḣ = (a ȧ + v v̇)/h, χ̇ = (h ṅ − n ḣ)/v̄², α̇ = q − χ̇.
+    Returns (β̇, α̇).
+    """
+    adot = udot * ct + wdot * st + b * q
+    av2 = max(a * a + v * v, 1e-12)
+    beta_dot = (a * vdot - v * adot) / av2
+    n_up = -b
+    ndot = udot * st - wdot * ct + a * q
+    hh = max(h, 1e-9)
+    hdot = (a * adot + v * vdot) / hh
+    chi_dot = (hh * ndot - n_up * hdot) / max(vbar * vbar, 1e-12)
+    alpha_dot = q - chi_dot
+    return beta_dot, alpha_dot
 
 
 @njit(cache=True, inline="always")
@@ -150,32 +212,13 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     Tx = saturate(Tx, g[L.LIM_TX])
     udot = (Tx - d_u) / m_u  # from the thrust actually commanded
 
-    # analytic sideslip and flight-path-angle rates (docs/controller.md)
-    adot = udot * ct + wdm * st + b * q
-    av2 = max(a * a + v * v, 1e-12)
-    beta_dot = (a * vdm - v * adot) / av2
-    n_up = -b
-    ndot = udot * st - wdm * ct + a * q
-    hh = max(h, 1e-9)
-    hdot = (a * adot + v * vdm) / hh
-    chi_dot = (hh * ndot - n_up * hdot) / max(vbar * vbar, 1e-12)
-    alpha_dot = q - chi_dot
-
-    # exact error rates ė = R_Fᵀ(ṗ − t̂ ṡ) − ω_F × e, with ω_F = ṡ(−c1 sθ_F, c2, c1 cθ_F)
+    beta_dot, alpha_dot = sideslip_rates(udot, vdm, wdm, q, a, b, h, v, ct, st, vbar)
     xd, yd, zd, thd, psd = kinematics(th, ps, u, v, w, q, r)
-    tx_ = pe[3] / sp
-    ty_ = pe[4] / sp
-    tz_ = pe[5] / sp
-    rx = xd - tx_ * sdot
-    ry = yd - ty_ * sdot
-    rz = zd - tz_ * sdot
-    wx = -c1 * stf * sdot
-    wy = c2 * sdot
-    wz = c1 * ctf * sdot
-    y1dot = -spf * rx + cpf * ry - (wz * x1 - wx * z1)
-    z1dot = cpf * stf * rx + spf * stf * ry + ctf * rz - (wx * y1 - wy * x1)
-    dpsi_dot = -dAy * y1dot / math.sqrt(max(1.0 - Ay * Ay, 1e-12))
-    dth_dot = dAz * z1dot / math.sqrt(max(1.0 - Az * Az, 1e-12))
+    y1dot, z1dot = error_rates(
+        xd, yd, zd, pe[3], pe[4], pe[5], sp, sdot, c1, c2, cpf, spf, ctf, stf, x1, y1, z1
+    )
+    dpsi_dot = los_yaw_rate(dAy, Ay, y1dot)
+    dth_dot = los_pitch_rate(dAz, Az, z1dot)
 
     r1 = yaw_rate_law(ct, g[L.K3], psi_e, dpsi, beta_dot, c1, sdot, dpsi_dot)
     q1 = pitch_rate_law(g[L.K4], th_e, dth, c2, sdot, dth_dot, alpha_dot)
