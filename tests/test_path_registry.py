@@ -38,7 +38,7 @@ def _paper_with_path(path: dict, vehicle: int = 0) -> dict:
 
 
 def test_registry_order_and_the_scenario_views():
-    # the order is that of the docs, the error messages and a distribution's default families
+    # the order of the docs, the error messages and the kinds a distribution file may list
     assert KINDS == ["polynomial", "line", "helix", "lawnmower", "spline"]
     assert list(PATH_KINDS) == KINDS and list(_PATH_SPECS) == KINDS
     for name, kind in R.path_kinds().items():

@@ -5,8 +5,10 @@ A path kind is one module in :mod:`uuv_marl.paths.kinds` that defines a :class:`
 subclass and calls :func:`register` with its :class:`PathKind`.  Every consumer reads this
 registry: the scenario parser (:mod:`uuv_marl.scenario`, ``PATH_KINDS``), :func:`make_path`,
 the scenario-file reference of the docs (``docs/_ext/uuv_docs.py``) and the scenario
-distribution's list of path families.  The kind modules are found on first use
-(:func:`path_kinds`), so adding a kind means adding its module and nothing else.
+distribution's list of allowed path families.  The kind modules are found on first use
+(:func:`path_kinds`), so adding a kind means adding its module and nothing else (to be
+drawn by a scenario distribution it also needs a family sampler in
+:mod:`uuv_marl.distribution`).
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ class PathKind:
     the docs table's.
     ``doc`` is the one-line description of the scenario-file reference, ``example`` a minimal
     table (the required keys) that builds a valid path.  ``order`` is the kind's position
-    in ``PATH_KINDS`` (docs, error messages, a distribution's default family list): a new
+    in ``PATH_KINDS`` (docs, error messages, the kinds a distribution file may list): a new
     kind takes the next free number.
     """
 
