@@ -1,0 +1,47 @@
+"""Path kind ``helix``: a helix about a vertical axis."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uuv_marl.paths.base import Path, _arc_coef
+from uuv_marl.paths.layout import KIND_ARC
+from uuv_marl.paths.registry import PathKind, register
+from uuv_marl.validators import _REQUIRED, _bool, _num, _pos, _vec3
+
+
+class HelixPath(Path):
+    """Helix about a vertical axis; τ is the turning angle (rad), so |p′| = √(R² + (pitch/2π)²).
+
+    ``pitch`` is the depth gained per turn (z down, may be negative or zero).
+    """
+
+    kind = "helix"
+
+    def __init__(self, center, radius, pitch, turns, phase=0.0, clockwise=False):
+        om = -1.0 if clockwise else 1.0
+        c = _arc_coef(center, radius, om, phase, pitch / (2 * np.pi))
+        c[0, 0] = center[0]
+        spec = {"kind": self.kind, "center": [float(x) for x in center], "radius": float(radius),
+                "pitch": float(pitch), "turns": float(turns), "phase": float(phase),
+                "clockwise": bool(clockwise)}  # fmt: skip
+        super().__init__([0.0, 2 * np.pi * turns], [KIND_ARC], c[None], spec)
+
+
+KIND = register(
+    PathKind(
+        name="helix",
+        cls=HelixPath,
+        spec={
+            "center": (_vec3, _REQUIRED),
+            "radius": (_pos, _REQUIRED),
+            "pitch": (_num, _REQUIRED),
+            "turns": (_pos, _REQUIRED),
+            "phase": (_num, 0.0),
+            "clockwise": (_bool, False),
+        },
+        doc="circle of `radius` about `center` (+z = down), descending `pitch` m per turn",
+        example={"center": [0.0, 0.0, 10.0], "radius": 40.0, "pitch": 5.0, "turns": 2.0},
+        order=2,
+    )
+)
