@@ -26,6 +26,16 @@ def _m(cost, fail=0.0, ss=(0.0, 0.0)):
     }
 
 
+def test_heldout_v1_is_heldout_v0_with_the_mixed_v1_tuned_gains():
+    v0, v1 = load_suite("heldout_v0"), load_suite("heldout_v1")
+    key = [(e.scenario.name, e.kind, tuple(e.seeds)) for e in v0.entries()]
+    assert [(e.scenario.name, e.kind, tuple(e.seeds)) for e in v1.entries()] == key
+    assert v1.tuned.endswith("mixed_v1.json") and os.path.exists(v1.tuned_path())
+    with open(v1.tuned_path()) as f:
+        tuned = json.load(f)
+    assert tuned["distribution"] == "mixed_v1" and tuned["gains"]["pitch_guard_deg"] > 0
+
+
 def test_heldout_v0_covers_bundled_and_heldout_draws():
     suite = load_suite("heldout_v0")
     assert set(suite.bundled) == set(list_scenarios())

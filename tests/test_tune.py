@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 pytest.importorskip("optuna")
@@ -77,3 +78,30 @@ def test_distribution_cli_writes_gains_that_load(tmp_path, capsys):
     bad = ["tune", "--distribution", "mixed_v0", "--scenario-seed0", "900000", "--budget", "1"]
     assert main([*bad, "--out", str(tmp_path / "x.json"), "--no-progress"]) == 2
     assert "tune scenario seeds" in capsys.readouterr().err
+
+
+def test_failure_weight_and_pitch_guard_are_recorded_and_checked_on_resume(tmp_path, capsys):
+    from uuv_marl.control import layout as L
+
+    out = tmp_path / "g.json"
+    args = ["tune", "--distribution", "mixed_v1", "--scenarios", "2", "--episodes", "1"]
+    args += ["--budget", "2", "--duration", "2.0", "--out", str(out), "--no-progress"]
+    guarded = [*args, "--failure-weight", "2", "--pitch-guard", "45"]
+    assert main(guarded) == 0
+    res = json.loads(out.read_text())
+    assert res["failure_weight"] == 2.0 and "2 * max(0, failure rate" in res["objective"]
+    assert res["gains"]["pitch_guard_deg"] == 45.0
+    assert all(c["gains"]["pitch_guard_deg"] == 45.0 for c in res["candidates"])
+    sc = load_distribution("mixed_v1").sample(900001)
+    G = load_tuned_gains(sc, str(out))
+    assert np.allclose(G[:, L.PG_TH], np.radians(45.0))
+    capsys.readouterr()
+    # the same storage with another failure weight or without the guard is refused
+    assert main([*args, "--failure-weight", "1", "--pitch-guard", "45"]) == 2
+    assert "failure weight" in capsys.readouterr().err
+    assert main([*args, "--failure-weight", "2"]) == 2
+    assert "fixed gains" in capsys.readouterr().err
+    for bad, msg in ((["--failure-weight", "-1"], "--failure-weight"),
+                     (["--pitch-guard", "95"], "--pitch-guard")):  # fmt: skip
+        assert main([*args, *bad, "--out", str(tmp_path / "b.json")]) == 2
+        assert msg in capsys.readouterr().err
