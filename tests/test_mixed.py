@@ -178,6 +178,25 @@ def test_wrapper_applies_gated_action_and_transforms_terminal_obs():
     assert np.abs(w.state.f).max() <= np.abs(raw_obs[:, 0:3]).max() + 1.0  # restarted
 
 
+def test_axis_scale_scales_the_applied_residual_in_training_and_evaluation():
+    cfg = GateConfig(e0_m=2.0, axis_scale=(1.0, 0.25, 0.5))
+    raw = _env(overrides=SHORT)
+    w = GatedResidualWrapper(raw, cfg)
+    w.reset()
+    raw_obs = np.concatenate([e.obs[0] for e in raw.slots])
+    g = gate(raw_obs, cfg)
+    w.step_async(np.full((25, 3), -0.8, dtype=np.float32))
+    assert np.allclose(raw._actions, -0.8 * g[:, None] * np.array([1.0, 0.25, 0.5]))
+    pol = GatedPolicy(_Recorder([0.4, 0.4, 0.4]), None, cfg)
+    assert np.allclose(pol(raw_obs), 0.4 * g[:, None] * np.array([1.0, 0.25, 0.5]))
+    # saved and loaded with the agent's config; old configs without it keep (1, 1, 1)
+    assert GateConfig.from_dict(cfg.to_dict()) == cfg
+    assert GateConfig.from_dict({"e0_m": 2.0}).axis_scale == (1.0, 1.0, 1.0)
+    for bad in ((1.0, 1.5, 1.0), (1.0, -0.1, 1.0), (1.0, 1.0)):
+        with pytest.raises(ValueError, match="axis_scale"):
+            GateConfig(axis_scale=bad)
+
+
 class _Recorder:
     """A stand-in model: records its inputs, returns a constant action."""
 

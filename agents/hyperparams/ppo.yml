@@ -61,10 +61,12 @@ mixed_v0:
 
 # `uuv-marl train --distribution mixed_v1`: the generalist of round 2 (agents/generalist).
 # Same design as mixed_v0; base law = agents/tuned/mixed_v1.json (tuned with the pitch guard
-# on); 20 selection draws; 3 runs side by side on the 2 cores fit max_wall_s = 55 min.
+# on); pitch-moment residual at a quarter of tau_max (axis_scale; with the full authority
+# three runs flipped vehicles within 2 s on selection draws: agents/generalist/README.md);
+# 20 selection draws; 3 runs side by side on the 2 cores (~8k steps/s each).
 mixed_v1:
-  n_timesteps: 14000000  # sets the learning-rate decay; max_wall_s normally ends the run first
-  gate: {e0_m: 2.0, phi0_rad: 0.5, power: 2.0, filter_steps: 200.0}
+  n_timesteps: 20000000  # sets the learning-rate decay; max_wall_s is a safety stop
+  gate: {e0_m: 2.0, phi0_rad: 0.5, power: 2.0, filter_steps: 200.0, axis_scale: [1.0, 0.25, 1.0]}
   abs_error_weight: 0.5
   slot_vehicles: [2, 3, 4, 5, 6, 7, 8]
   slot_repeats: 4

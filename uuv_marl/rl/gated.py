@@ -16,6 +16,13 @@ Gate (keeps the analytic law's equilibrium)
     linearisation, and the clean steady state is the law's.  Far from the path (ρ ≥ 1)
     the residual has full authority.
 
+Axis scale
+    The applied residual is further multiplied per axis by ``axis_scale`` (T_x, M_y, M_z),
+    default (1, 1, 1).  The round-2 generalist uses (1, 0.25, 1): with the full pitch-moment
+    authority (±τ_max,My = ±5000 N·m) PPO policies learned pushes that take a vehicle to the
+    80° pitch limit within 2 s on some draws, overriding the law's pitch guard
+    (docs/controller.md); at a quarter of it the guard (5000 N·m at 60°) always wins.
+
 Features (policy input, :func:`features`)
     the 29-d observation without index 28 (t/T: no time-scheduled behaviour), then the
     low-pass filtered errors f_x1, f_y1, f_z1 (``filter_steps`` = n: one first-order
@@ -24,7 +31,8 @@ Features (policy input, :func:`features`)
     gate value g.  Dimension 28 + 3 + 1 = 32.
 
 Version History
-    v0: initial version.
+    v0: initial version.  ``axis_scale`` added in round 2 (default (1, 1, 1): agents
+    saved without it behave as before).
 """
 
 from __future__ import annotations
@@ -65,6 +73,9 @@ class GateConfig:
     phi0_rad: float = 0.5  # heading / flight-path angle error at which it opens fully
     power: float = 2.0  # g = min(1, ρ)^power, power >= 2 (at least quadratic)
     filter_steps: float = 200.0  # low-pass filter time constant in control steps
+    # per-axis scale of the applied residual (T_x, M_y, M_z) in [0, 1]: the residual's
+    # authority is axis_scale * tau_max (module doc, "Axis scale")
+    axis_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     kind: str = AGENT_KIND
 
     def __post_init__(self):
@@ -76,11 +87,17 @@ class GateConfig:
             raise ValueError(f"gate power must be >= 2 (at least quadratic), got {self.power!r}")
         if not (np.isfinite(self.filter_steps) and self.filter_steps >= 1.0):
             raise ValueError(f"filter_steps must be >= 1, got {self.filter_steps!r}")
+        sc = tuple(float(x) for x in self.axis_scale)
+        if len(sc) != 3 or not all(np.isfinite(x) and 0.0 <= x <= 1.0 for x in sc):
+            raise ValueError(f"axis_scale must be 3 numbers in [0, 1], got {self.axis_scale!r}")
+        object.__setattr__(self, "axis_scale", sc)
         if self.kind != AGENT_KIND:
             raise ValueError(f"kind must be {AGENT_KIND!r}, got {self.kind!r}")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d["axis_scale"] = list(self.axis_scale)
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> GateConfig:
@@ -155,6 +172,7 @@ class GatedResidualWrapper(VecEnvWrapper):
         obs_space = gym.spaces.Box(-OBS_CLIP, OBS_CLIP, (FEATURE_DIM,), np.float32)
         super().__init__(venv, observation_space=obs_space)
         self.cfg = cfg
+        self._scale = np.asarray(cfg.axis_scale, dtype=np.float64)
         self.state = FeatureState(venv.num_envs, cfg)
         self._g = np.zeros(venv.num_envs)
 
@@ -166,7 +184,7 @@ class GatedResidualWrapper(VecEnvWrapper):
 
     def step_async(self, actions: np.ndarray) -> None:
         a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 3), -1.0, 1.0)
-        self.venv.step_async(a * self._g[:, None])
+        self.venv.step_async(a * self._g[:, None] * self._scale)
 
     def step_wait(self):
         obs, rew, dones, infos = self.venv.step_wait()
@@ -212,7 +230,8 @@ class GatedPolicy:
             a = self._mean(o)
         else:
             a, _ = self.model.predict(o, deterministic=True)
-        return np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0) * g[:, None]
+        scale = np.asarray(self.cfg.axis_scale, dtype=np.float64)
+        return np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0) * g[:, None] * scale
 
 
 def _mean_action_fn(model):
