@@ -41,6 +41,8 @@ examples:
   uuv-marl train --distribution mixed_v0 --out agents/generalist --seed 1   # generalist
   uuv-marl train --scenarios helix3_v0,line8_v0 --out /tmp/x --timesteps 200000 \\
       --set gate.e0_m=1.0 --set slot_vehicles='[3, 8]'
+  uuv-marl train --distribution mixed_v1 --optimize --trials 8 --timesteps 1000000 \\
+      --out runs/opt   # hyperparameter search; resumes with the same --out
 """
 
 
@@ -101,6 +103,16 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "gate.e0_m=1.0); repeatable",
     )
     p.add_argument("--no-progress", action="store_true")
+    o = p.add_argument_group(
+        "hyperparameter search (--distribution D --optimize)",
+        "Optuna TPE over the PPO hyperparameters of the gated generalist; each trial "
+        "trains --timesteps steps (default 1000000) into OUT/trial_<k> and is scored on the "
+        "selection draws; see uuv_marl.rl.optimize",
+    )
+    o.add_argument("--optimize", action="store_true",
+                   help="search hyperparameters instead of training one agent")  # fmt: skip
+    o.add_argument("--trials", type=int, default=8,
+                   help="trials to add to the study (default 8; the same --out resumes)")  # fmt: skip
     g = p.add_argument_group(
         "RLlib backend (--backend rllib; needs pip install 'uuv-marl[rllib]')",
         "PPO on Ray RLlib's new API stack; see uuv_marl.rl.rllib",
@@ -134,6 +146,8 @@ def _run(args: argparse.Namespace) -> int:
         from uuv_marl.rl.rllib import run_cli
 
         return run_cli(args)
+    if args.optimize:
+        return _run_optimize(args)
     if args.distribution or args.scenarios:
         return _run_mixed(args)
     scenario = args.scenario
@@ -221,6 +235,40 @@ def _run_mixed(args: argparse.Namespace) -> int:
         f"trained {cfg['timesteps']} steps in {cfg['wall_time_s']:.0f} s "
         f"({cfg['timesteps_per_s']:.0f} steps/s); best selection cost vs base law "
         f"{ev['best_cost_vs_base']:+.3f} at {ev['best_timesteps']} steps; wrote {args.out}"
+    )
+    return 0
+
+
+def _run_optimize(args: argparse.Namespace) -> int:
+    from uuv_marl.errors import CLIError
+    from uuv_marl.rl.optimize import optimize
+
+    if not args.distribution:
+        raise CLIError("--optimize needs --distribution NAME")
+    if args.trials < 1:
+        raise CLIError(f"--trials must be >= 1, got {args.trials}")
+    sets = _parse_sets(args.set)
+    if args.n_envs is not None:
+        sets["slot_repeats"] = args.n_envs
+    try:
+        res = optimize(
+            args.distribution,
+            args.out,
+            trials=args.trials,
+            trial_timesteps=args.timesteps or 1_000_000,
+            seed=args.seed,
+            hyperparams=args.hyperparams,
+            base_gains=args.base_gains,
+            extra_overrides=sets,
+            progress=not args.no_progress,
+        )
+    except ValueError as exc:
+        raise CLIError(str(exc)) from exc
+    b = res["best"]
+    print(
+        f"optimize: {len(res['trials'])} trials; best #{b['number']} selection score "
+        f"{b['score']:+.4f} with {b['params']}; wrote {args.out}/optimize.json and "
+        f"{args.out}/best_hyperparams.yml"
     )
     return 0
 

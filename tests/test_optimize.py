@@ -1,0 +1,63 @@
+"""`uuv-marl train --distribution D --optimize`: a tiny real Optuna search over PPO
+hyperparameters (2 trials of a few thousand steps), resume, output files, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+pytest.importorskip("optuna")
+
+from uuv_marl.cli import main  # noqa: E402
+from uuv_marl.rl.optimize import SPACE, trial_overrides  # noqa: E402
+from uuv_marl.rl.train import load_hyperparams  # noqa: E402
+
+# tiny trials: one 2-vehicle slot, short rollouts, one selection draw of 1 episode
+TINY = ["--set", "slot_vehicles=[2]", "--set", "slot_repeats=1", "--set", "n_steps=32",
+        "--set", "batch_size=32", "--set", "n_epochs=1", "--set", "select_scenarios=1",
+        "--set", "select_episodes=1"]  # fmt: skip
+
+
+def test_trial_overrides_cover_the_space():
+    p = {"learning_rate": 3e-4, "n_epochs": 5, "gamma": 0.99, "gae_lambda": 0.95,
+         "clip_range": 0.2, "log_std_init": -1.0, "abs_error_weight": 0.5}  # fmt: skip
+    assert set(p) == set(SPACE)
+    ov = trial_overrides(p, 1000)
+    assert ov["learning_rate"] == "lin_0.0003" and ov["policy_kwargs"] == {"log_std_init": -1.0}
+    assert ov["eval_freq"] == 500 and ov["max_wall_s"] == 0
+
+
+@pytest.mark.slow  # ~2-5 min: 3 trials, each with two full-length selection episodes
+def test_optimize_runs_resumes_and_writes_usable_hyperparams(tmp_path, capsys):
+    out = tmp_path / "opt"
+    args = ["train", "--distribution", "mixed_v1", "--optimize", "--trials", "2",
+            "--timesteps", "128", "--out", str(out), "--no-progress", *TINY]  # fmt: skip
+    assert main(args) == 0
+    res = json.loads((out / "optimize.json").read_text())
+    assert len(res["trials"]) == 2 and all(t["state"] == "complete" for t in res["trials"])
+    scores = [t["score"] for t in res["trials"]]
+    assert res["best"]["score"] == min(scores)
+    for t in res["trials"]:  # each trial trained and was scored on its own selection runs
+        cfg = json.loads((out / f"trial_{t['number']}" / "config.json").read_text())
+        assert cfg["eval"]["best_cost_vs_base"] == pytest.approx(t["score"])
+        assert cfg["hyperparams"]["n_epochs"] == 1  # --set wins over the trial's value
+        assert cfg["hyperparams"]["gamma"] == t["params"]["gamma"]
+    hp = load_hyperparams(str(out / "best_hyperparams.yml"), "mixed_v1")
+    assert hp["gamma"] == res["best"]["params"]["gamma"]
+    assert hp["policy_kwargs"]["log_std_init"] == res["best"]["params"]["log_std_init"]
+    assert "net_arch" in hp["policy_kwargs"]  # the default block is the resolved file
+    assert "mixed_v1" in yaml.safe_load((out / "best_hyperparams.yml").read_text())
+    # the same --out resumes the study
+    assert main([*args[:5], "1", *args[6:]]) == 0
+    assert len(json.loads((out / "optimize.json").read_text())["trials"]) == 3
+    # another trial length on the same storage is refused; --optimize needs a distribution
+    capsys.readouterr()
+    assert main([*args[:7], "256", *args[8:]]) == 2
+    assert "trial_timesteps" in capsys.readouterr().err
+    assert main(["train", "--optimize", "--out", str(tmp_path / "x")]) == 2
+    assert "--distribution" in capsys.readouterr().err
+    assert main(["train", "--distribution", "mixed_v1", "--optimize", "--trials", "0",
+                 "--out", str(tmp_path / "y")]) == 2  # fmt: skip
+    assert "--trials" in capsys.readouterr().err
