@@ -1,10 +1,13 @@
-"""BenchMARL task for ``formation_v0`` (``pip install -e '.[benchmarl]'``, its own venv).
+"""BenchMARL task class for ``formation_v0`` (``pip install -e '.[benchmarl]'``, its own venv).
 
 BenchMARL 1.5 pins ``torchrl<0.12`` (the ``[torchrl]`` extra is 0.15), so it lives in a
 separate venv.  The env is TorchRL's ``PettingZooWrapper`` over
 ``uuv_marl.parallel_env(..., flat_info=True)``: one group ``"uuv"`` of all vehicles,
 continuous (3,) actions, the flat numeric infos (``reward_<term>``, ``tau_*``,
-``failure_code``) as BenchMARL's info spec.
+``failure_code``) as BenchMARL's info spec, and the env's global ``state()`` (all vehicles'
+observations and the time fraction) as its state spec, which MAPPO's centralised critic reads
+(IPPO's critic reads each vehicle's own observation only).  ``python -m
+uuv_marl.integrations.benchmarl --help`` runs MAPPO/IPPO against the analytic law.
 
     >>> from benchmarl.algorithms import MappoConfig
     >>> from benchmarl.experiment import Experiment, ExperimentConfig
@@ -90,7 +93,10 @@ class FormationTask(TaskClass):
         return _keep(env.observation_spec, self.group_map(env), "info")
 
     def state_spec(self, env: EnvBase):
-        return None
+        """The global ``state()`` (N·OBS_DIM + 1,): MAPPO's centralised critic input."""
+        if "state" not in env.observation_spec.keys():
+            return None
+        return Composite({"state": env.observation_spec["state"].clone()})
 
     def action_mask_spec(self, env: EnvBase):
         return None
