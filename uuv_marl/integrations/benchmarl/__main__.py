@@ -7,6 +7,8 @@ import json
 import math
 import sys
 
+import torch
+
 from uuv_marl.integrations.benchmarl.run import ALGORITHMS, CRITIC_INPUT, run
 
 DESCRIPTION = """\
@@ -71,6 +73,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="truncate every episode (train and eval) after this many steps (default: the "
         "scenario duration)",
     )
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch intra-op threads (1: the per-step policy call is tiny; 2 threads ran it "
+        "5x slower on a loaded 2-core machine)",
+    )
     return p
 
 
@@ -79,6 +88,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     dests = {a.dest for a in parser._actions}
     try:
+        if args.threads < 1:
+            raise ValueError(f"threads: must be an integer >= 1, got {args.threads}")
+        torch.set_num_threads(args.threads)
         result = run(
             args.algorithm,
             args.scenario,

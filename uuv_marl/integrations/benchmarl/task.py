@@ -64,6 +64,7 @@ class FormationTask(TaskClass):
             return PettingZooWrapper(
                 parallel_env(name, flat_info=True, **config),
                 categorical_actions=False,
+                return_state=True,
                 seed=seed,
                 device=device,
             )
