@@ -31,7 +31,7 @@ extra in its own venv:
 EXAMPLE = """\
 example (the run reported in the docs):
   python -m uuv_marl.integrations.benchmarl --algorithm mappo --scenario paper_disturbed_v0 \\
-      --frames 60000 --seed 0 --out runs/bm_mappo
+      --frames 54000 --seed 0 --out runs/bm_mappo
 """
 
 
