@@ -193,7 +193,10 @@ def test_cli_bad_scenario_and_algorithm(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_mappo_smoke_full_episodes(tmp_path):
-    """Two MAPPO iterations of 6000 env steps on full paper_disturbed_v0 episodes (~3 min)."""
+    """Two MAPPO iterations of 6000 env steps on full paper_disturbed_v0 episodes.
+
+    277 s measured at nice 19 on the loaded 2-core machine.
+    """
     argv = ["--algorithm", "mappo", "--scenario", "paper_disturbed_v0", "--frames", "12000"]
     argv += ["--seed", "0", "--out", str(tmp_path), "--eval-episodes", "2"]
     assert main(argv) == 0
