@@ -1,3 +1,4 @@
+# The default + mixed_v1 blocks of agents/hyperparams/ppo.yml used for this agent.
 default:
   policy: MlpPolicy
   n_timesteps: 2000000
@@ -35,13 +36,17 @@ default:
       vf:
       - 128
       - 128
-mixed_v0:
-  n_timesteps: 8000000
+mixed_v1:
+  n_timesteps: 20000000
   gate:
     e0_m: 2.0
     phi0_rad: 0.5
     power: 2.0
     filter_steps: 200.0
+    axis_scale:
+    - 1.0
+    - 0.25
+    - 1.0
   abs_error_weight: 0.5
   slot_vehicles:
   - 2
@@ -54,8 +59,8 @@ mixed_v0:
   slot_repeats: 4
   n_steps: 128
   batch_size: 2560
-  select_scenarios: 12
+  select_scenarios: 20
   select_episodes: 2
-  eval_freq: 1000000
-  checkpoint_freq: 1000000
-  max_wall_s: 2900
+  eval_freq: 1500000
+  checkpoint_freq: 1500000
+  max_wall_s: 3300

@@ -38,7 +38,7 @@ examples:
       --out agents/rllib_ppo --address auto --num-env-runners 64   # on a Ray cluster
   (--backend rllib writes RLlib checkpoints in OUT/checkpoint and OUT/best_checkpoint and
   OUT/config.json; `uuv-marl evaluate --agent OUT` loads them)
-  uuv-marl train --distribution mixed_v0 --out agents/generalist --seed 1   # generalist
+  uuv-marl train --distribution mixed_v1 --out agents/generalist --seed 0   # generalist
   uuv-marl train --scenarios helix3_v0,line8_v0 --out /tmp/x --timesteps 200000 \\
       --set gate.e0_m=1.0 --set slot_vehicles='[3, 8]'
   uuv-marl train --distribution mixed_v1 --optimize --trials 8 --timesteps 1000000 \\
