@@ -24,15 +24,14 @@ from __future__ import annotations
 
 import math
 import types
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 from numba.core.compiler import CompilerBase, DefaultPassBuilder
 
 from uuv_marl.control import layout as L
-from uuv_marl.control.guard import pitch_guard
-from uuv_marl.control.paper import paper_control
-from uuv_marl.control.pid import pid_control
+from uuv_marl.control.law import control_phase
 from uuv_marl.dynamics import plant_params, rk4_vehicle
 from uuv_marl.residual import compose_component
 
@@ -86,44 +85,6 @@ def failure_codes(eta, nu, D, C, path_tau_max, max_dist, max_pitch, max_speed, m
 
 
 @njit(cache=True, inline="always")
-def _vehicle_control(b, i, eta, nu, C, D, Pm, G, br, kd, cf, ns, ce, noise, sigma, ctrl_kind, dt,
-                     tau_ref, use_noise):  # fmt: skip
-    """Reference controller on vehicle i's *measured* state; writes τ_ref and diagnostics."""
-    e = eta[b, i]
-    n = nu[b, i]
-    if use_noise:
-        nz = noise[b, i]
-        mx = e[0] + sigma[0] * nz[0]
-        my = e[1] + sigma[1] * nz[1]
-        mz = e[2] + sigma[2] * nz[2]
-        mth = e[3] + sigma[3] * nz[3]
-        mps = e[4] + sigma[4] * nz[4]
-        mu = n[0] + sigma[5] * nz[5]
-        mv = n[1] + sigma[6] * nz[6]
-        mw = n[2] + sigma[7] * nz[7]
-        mq = n[3] + sigma[8] * nz[8]
-        mr = n[4] + sigma[9] * nz[9]
-    else:
-        mx, my, mz, mth, mps = e[0], e[1], e[2], e[3], e[4]
-        mu, mv, mw, mq, mr = n[0], n[1], n[2], n[3], n[4]
-    if ctrl_kind == L.CTRL_PID:
-        Tx, My, Mz = pid_control(
-            Pm, G[i], C[b, i], mx, my, mz, mth, mps, mu, mv, mw, mq, mr, ce[b, i],
-            br[i], kd[i], cf[i], ns[i], dt, D[b, i],
-        )  # fmt: skip
-    else:
-        Tx, My, Mz = paper_control(
-            Pm, G[i], C[b, i], mx, my, mz, mth, mps, mu, mv, mw, mq, mr, ce[b, i],
-            br[i], kd[i], cf[i], ns[i], dt, D[b, i],
-        )  # fmt: skip
-        My = pitch_guard(My, mth, G[i])
-    tr = tau_ref[b, i]
-    tr[0] = Tx
-    tr[1] = My
-    tr[2] = Mz
-
-
-@njit(cache=True, inline="always")
 def env_processes(b, C, A, ell, recv, use_recv, cur, cur_mean, gm, gm_z, gm_c1, gm_c2, use_gm,
                   hist, drop, dropout):  # fmt: skip
     """Phase 1 for environment ``b``: Gauss-Markov current (gm ← gm + (−gm c1 + c2 z),
@@ -169,48 +130,125 @@ def env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_l
         rk4_vehicle(plant_params(Pplant, b, i), eta[b, i], nu[b, i], to, cur[b], tau_lim, dt)
 
 
+# ---------------------------------------------------------------- kernel arguments
+class State(NamedTuple):
+    """The arrays the step writes (all C-contiguous, updated in place): η, ν (B, N, 5);
+    C (B, N, NC); D (B, N, ND); Pplant (B, N, n_params) or (1, 1, n_params) shared; cur,
+    cur_mean (B, 3); gm (B, 2) Gauss-Markov current state; recv (B, N, N) the γ_j last
+    received by i; hist (delay+1, B, N) γ delay line; ce (B, N) (D⁻¹Lγ)_i; gam (B, N)
+    γ_j scratch; τ_ref, τ_out (B, N, 3); t (B,) float; steps (B,) int64."""
+
+    eta: np.ndarray
+    nu: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    Pplant: np.ndarray
+    cur: np.ndarray
+    cur_mean: np.ndarray
+    gm: np.ndarray
+    recv: np.ndarray
+    hist: np.ndarray
+    ce: np.ndarray
+    gam: np.ndarray
+    tau_ref: np.ndarray
+    tau_out: np.ndarray
+    t: np.ndarray
+    steps: np.ndarray
+
+
+class Draws(NamedTuple):
+    """This step's random numbers (read-only in the kernel): noise (B, N, 10) standard
+    normals of the measurement; gm_z (B, 2) normals of the current; drop (B, N, N) uniforms
+    of the link dropout."""
+
+    noise: np.ndarray
+    gm_z: np.ndarray
+    drop: np.ndarray
+
+
+class Model(NamedTuple):
+    """Read-only model: Pm (n_params,) the controller's nominal parameters; G (N, NG)
+    packed gains; sigma (10,) measurement noise standard deviations; τ_max, τ_lim (3,)."""
+
+    Pm: np.ndarray
+    G: np.ndarray
+    sigma: np.ndarray
+    tau_max: np.ndarray
+    tau_lim: np.ndarray
+
+
+class Bank(NamedTuple):
+    """Read-only path bank (:class:`~uuv_marl.paths.PathBank`), packed per vehicle."""
+
+    breaks: np.ndarray
+    kinds: np.ndarray
+    coef: np.ndarray
+    nseg: np.ndarray
+
+
+class Graph(NamedTuple):
+    """Read-only communication graph: A (N, N), in-degrees deg (N,), path scales ℓ (N,)."""
+
+    A: np.ndarray
+    deg: np.ndarray
+    ell: np.ndarray
+
+
+#: Indices of the float configuration vector ``cfg``.
+K_DT, K_ALPHA, K_GM_C1, K_GM_C2, K_DROPOUT = range(5)
+N_CFG = 5
+#: Indices of the int flag vector ``flags`` (0 / 1 unless noted).
+I_RECV, I_NOISE, I_GM, I_ACT, I_MODE, I_CTRL = range(6)  # mode, ctrl: MODE_*, CTRL_* codes
+I_PROC, I_APPLY, I_CONTROL, I_SCORE, I_OBSERVE = range(6, 11)  # the phases of this call
+N_FLAGS = 11
+
+
 @njit(cache=True, inline="always")
-def env_control(b, eta, nu, C, D, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce, noise,
-                use_noise, sigma, ctrl_kind, dt, tau_ref):  # fmt: skip
-    """Phase 3 for environment ``b``: (D⁻¹Lγ)_i, then the reference controller → τ_ref."""
-    N = eta.shape[1]
-    for i in range(N):
-        gi = C[b, i, L.C_S] / G[i, L.ELL]
-        acc = 0.0
-        for j in range(N):
-            if A[i, j] != 0.0:
-                if use_recv:
-                    acc += A[i, j] * recv[b, i, j]
-                else:
-                    acc += A[i, j] * C[b, j, L.C_S] / G[j, L.ELL]
-        ce[b, i] = gi - acc / deg[i] if deg[i] > 0.0 else 0.0
-    for i in range(N):
-        _vehicle_control(
-            b, i, eta, nu, C, D, Pm, G, br, kd, cf, ns, ce, noise, sigma, ctrl_kind, dt,
-            tau_ref, use_noise,
-        )  # fmt: skip
+def no_outputs(b, view, model, bank, graph, gam, o0, o1, o2, o3, o4, o5, o6, o7, o8, config,
+               score, observe):  # fmt: skip
+    """The outputs stage of the simulator's own step: nothing."""
+    return
 
 
-def _step_impl(
-    eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, ell, recv, use_recv, ce, noise,
-    use_noise, sigma, cur, cur_mean, gm, gm_z, gm_c1, gm_c2, use_gm, hist, drop, dropout, act,
-    use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out, t, steps,
-    do_proc, do_apply, do_control, active,
-):  # fmt: skip
-    """Advance (or just re-measure) every ``active`` environment in place: phases 1-3 of
-    the module docstring, then (``do_proc``) t += dt, steps += 1.
+#: The outputs stage :func:`_step_impl` calls; each compilation binds its own
+#: (:func:`compile_step`).
+OUTPUTS = no_outputs
 
-    Shapes: η, ν (B, N, 5); C (B, N, NC); D (B, N, ND); Pplant (B, N, n_params) or
-    (1, 1, n_params) shared;
-    Pm (n_params,); G (N, NG); paths packed per vehicle (br, kd, cf, ns); A (N, N);
-    deg, ell (N,); recv (B, N, N) the γ_j last received by i (used if ``use_recv``, else γ
-    is exchanged ideally); ce (B, N) output (D⁻¹Lγ)_i; noise (B, N, 10) standard normals
-    scaled by sigma (10,); cur, cur_mean (B, 3); gm, gm_z (B, 2) current Gauss-Markov
-    state and its normals; hist (delay+1, B, N) γ delay line; drop (B, N, N) uniforms for
-    the link dropout probability ``dropout``; act (B, N, 3) actions; τ_ref and τ_out
-    (B, N, 3); t (B,) float, steps (B,) int64; ``active`` (B,) bool, environments left
-    untouched where False.
+
+def _step_impl(S, act, R, model, bank, graph, cfg, flags, active, outputs, out_config):
+    """Advance (or just re-measure) every ``active`` (B,) environment in place: phases
+    1-3 of the module docstring (each switched by ``flags``), then t += dt, steps += 1
+    (with phase 1), then the outputs stage (``flags[I_SCORE]`` / ``flags[I_OBSERVE]``).
+
+    ``S`` :class:`State`, ``act`` (B, N, 3) actions (the clipped ones are stored back when
+    scoring), ``R`` :class:`Draws`, ``model`` :class:`Model`, ``bank`` :class:`Bank`,
+    ``graph`` :class:`Graph`, ``cfg`` (N_CFG,) float, ``flags`` (N_FLAGS,) int64.
+    ``outputs``: the nine arrays the outputs stage writes, ``out_config`` its read-only
+    configuration (opaque here: the simulator passes :data:`NO_OUTPUTS`).  Every tuple is
+    unpacked before the ``prange`` loop (numba loses writes through a tuple inside it).
     """
+    eta, nu, C, D, Pplant, cur, cur_mean, gm, recv, hist, ce, gam, tau_ref, tau_out, t, steps = S
+    noise, gm_z, drop = R
+    Pm, G, sigma, tau_max, tau_lim = model
+    br, kd, cf, ns = bank
+    A, deg, ell = graph
+    o0, o1, o2, o3, o4, o5, o6, o7, o8 = outputs
+    dt = cfg[K_DT]
+    alpha = cfg[K_ALPHA]
+    gm_c1 = cfg[K_GM_C1]
+    gm_c2 = cfg[K_GM_C2]
+    dropout = cfg[K_DROPOUT]
+    use_recv = flags[I_RECV] != 0
+    use_noise = flags[I_NOISE] != 0
+    use_gm = flags[I_GM] != 0
+    use_act = flags[I_ACT] != 0
+    mode = flags[I_MODE]
+    ctrl_kind = flags[I_CTRL]
+    do_proc = flags[I_PROC] != 0
+    do_apply = flags[I_APPLY] != 0
+    do_control = flags[I_CONTROL] != 0
+    score = flags[I_SCORE] != 0
+    observe = flags[I_OBSERVE] != 0
     for b in prange(eta.shape[0]):
         if not active[b]:
             continue
@@ -219,19 +257,26 @@ def _step_impl(
                           use_gm, hist, drop, dropout)  # fmt: skip
         if do_apply:
             env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_lim, dt,
-                      tau_ref, tau_out, False)  # fmt: skip
+                      tau_ref, tau_out, score)  # fmt: skip
         if do_control:
-            env_control(b, eta, nu, C, D, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce,
-                        noise, use_noise, sigma, ctrl_kind, dt, tau_ref)  # fmt: skip
+            control_phase(b, eta, nu, C, D, Pm, G, (br, kd, cf, ns), (A, deg), recv, use_recv,
+                          gam, ce, (noise, sigma, use_noise), ctrl_kind, dt, tau_ref)  # fmt: skip
         if do_proc:
             t[b] += dt
             steps[b] += 1
+        if score or observe:
+            view = (eta, nu, C, D, ce, recv, act, tau_ref, tau_out, steps, noise, use_recv,
+                    use_noise, dt)  # fmt: skip
+            OUTPUTS(b, view, (Pm, G, sigma, tau_max, tau_lim), (br, kd, cf, ns), (A, deg, ell),
+                    gam, o0, o1, o2, o3, o4, o5, o6, o7, o8, out_config, score, observe)  # fmt: skip
 
 
-def _named_copy(fn, name):
+def _named_copy(fn, name, env=None):
     """``fn`` under another ``__qualname__``, so its numba cache files are its own (the
-    cache index is keyed by name and line, not by the ``parallel`` flag)."""
-    f = types.FunctionType(fn.__code__, fn.__globals__, name, fn.__defaults__, fn.__closure__)
+    cache index is keyed by name and line, not by the ``parallel`` flag); ``env``: extra
+    global names it sees (the outputs stage)."""
+    glb = fn.__globals__ if not env else {**fn.__globals__, **env}
+    f = types.FunctionType(fn.__code__, glb, name, fn.__defaults__, fn.__closure__)
     f.__qualname__ = name
     f.__doc__ = fn.__doc__
     f.__module__ = fn.__module__
@@ -251,24 +296,34 @@ class _NoAliasCompiler(CompilerBase):
         return [DefaultPassBuilder.define_nopython_pipeline(self.state)]
 
 
-def compile_twins(fn, name: str):
-    """(parallel, serial) compilations of the Python function ``fn`` (see module doc)."""
+def compile_twins(fn, name: str, env=None):
+    """(parallel, serial) compilations of the Python function ``fn`` (see module doc), with
+    the extra globals ``env``."""
     # Both twins: numpy error model (no zero-division checks) and no reference counting
     # (NRT off: the kernels allocate nothing, and the incref / decref pairs of every array
     # view made the serial loop ~2x slower per environment; in the parallel one both
     # threads also contend for the same atomic reference counts).  Measured at 4096 envs
     # on 2 cores: ~10 % from the error model, ~10 % from NRT off.
     par = njit(cache=True, parallel=True, error_model="numpy", _nrt=False)(
-        _named_copy(fn, f"{name}_parallel")
+        _named_copy(fn, f"{name}_parallel", env)
     )
     # The serial twin also gets noalias arrays (parallel=True gives its outlined body that).
     ser = njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler, _nrt=False)(
-        _named_copy(fn, f"{name}_seq")
+        _named_copy(fn, f"{name}_seq", env)
     )
     return par, ser
 
 
-step_parallel, step_serial = compile_twins(_step_impl, "step")
+def compile_step(outputs, name: str):
+    """The (parallel, serial) twins of the fused step whose outputs stage is the compiled
+    function ``outputs`` (same signature as :func:`no_outputs`, ``inline="always"``).
+    ``name`` names the cache files: one name per outputs stage."""
+    return compile_twins(_step_impl, name, {"OUTPUTS": outputs})
+
+
+#: The simulator's step: the fused step without outputs.
+STEP = compile_step(no_outputs, "step")
+step_parallel, step_serial = STEP
 
 
 def pick(twins, batch_size: int):
@@ -278,40 +333,18 @@ def pick(twins, batch_size: int):
 
 def step_kernel(batch_size: int):
     """The twin of the simulator step kernel to use for ``batch_size`` environments."""
-    return pick((step_parallel, step_serial), batch_size)
+    return pick(STEP, batch_size)
 
 
-_DUMMY: dict = {}
+class StepOutputs(NamedTuple):
+    """An outputs stage for :meth:`uuv_marl.sim.BatchSim.step` / ``reset``: the twins of
+    :func:`compile_step`, the nine arrays it writes and its read-only configuration."""
+
+    twins: tuple
+    arrays: tuple
+    config: tuple
 
 
-def _dummies():
-    if not _DUMMY:
-        _DUMMY.update(
-            t=np.zeros(1),
-            cur_mean=np.zeros((1, 3)),
-            gm=np.zeros((1, 2)),
-            gm_z=np.zeros((1, 2)),
-            hist=np.zeros((1, 1, 1)),
-            drop=np.zeros((1, 1, 1)),
-            steps=np.zeros(1, dtype=np.int64),
-        )
-    return _DUMMY
-
-
-def batch_step(
-    eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce, noise, use_noise,
-    sigma, cur, act, use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out,
-    do_apply, do_control, active,
-):  # fmt: skip
-    """Apply and/or control phases only (no disturbance processes).
-
-    Kept for callers of the original two-phase kernel; :class:`uuv_marl.sim.BatchSim`
-    calls the step kernels directly.
-    """
-    d = _dummies()
-    step_kernel(eta.shape[0])(
-        eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, G[:, L.ELL].copy(), recv,
-        use_recv, ce, noise, use_noise, sigma, cur, d["cur_mean"], d["gm"], d["gm_z"], 0.0, 0.0,
-        False, d["hist"], d["drop"], 0.0, act, use_act, mode, alpha, tau_max, tau_lim,
-        ctrl_kind, dt, tau_ref, tau_out, d["t"], d["steps"], False, do_apply, do_control, active,
-    )  # fmt: skip
+_d1 = np.zeros(1)
+#: The outputs arguments of the simulator's own calls (never touched).
+NO_OUTPUTS = StepOutputs(STEP, (_d1,) * 9, (_d1,))

@@ -38,6 +38,20 @@ def compose_component(tau_ref, a, mode, alpha, tau_max, tau_lim):
     return saturate(t, tau_lim)
 
 
+def residual_scale(mode: str, alpha: float, tau_max) -> np.ndarray:
+    """Per-component factor s with ``residual = s ⊙ a`` for the clipped action ``a``: the
+    part of the composition rule the action adds (α τ_max residual, τ_max direct, 0
+    reference)."""
+    if mode not in MODES:
+        raise ValueError(f"mode: unknown {mode!r}; allowed: {sorted(MODES)}")
+    tm = np.asarray(tau_max, dtype=np.float64)
+    if mode == "residual":
+        return float(alpha) * tm
+    if mode == "direct":
+        return tm.copy()
+    return np.zeros(3)
+
+
 @njit(cache=True)
 def _compose_many(tau_ref, act, mode, alpha, tau_max, tau_lim, out):
     for k in range(tau_ref.shape[0]):

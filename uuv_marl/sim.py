@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from uuv_marl import kernel as K
 from uuv_marl import params as P_
 from uuv_marl.control import layout as L
 from uuv_marl.graph import CommGraph
@@ -24,19 +25,20 @@ from uuv_marl.kernel import (  # noqa: F401  (FAILURES, F_* are re-exported)
     F_OK,
     F_PITCH,
     FAILURES,
+    NO_OUTPUTS,
+    StepOutputs,
     failure_codes,
-    step_kernel,
+    pick,
 )
-from uuv_marl.paths import Path, PathBank, make_path
+from uuv_marl.paths import Path, PathBank
+from uuv_marl.paths import build_paths as _build_paths
 from uuv_marl.residual import MODES, TAU_MAX
 from uuv_marl.scenario import Scenario, load_scenario
 
 
 def build_paths(scenario: Scenario) -> list[Path]:
-    return [
-        make_path({"kind": v.path.kind, **v.path.as_dict()}, field=f"vehicles[{i}].path")
-        for i, v in enumerate(scenario.vehicles)
-    ]
+    """The path of every vehicle of ``scenario`` (:func:`uuv_marl.paths.build_paths`)."""
+    return _build_paths(scenario.vehicles)
 
 
 class BatchSim:
@@ -122,12 +124,12 @@ class BatchSim:
             [p.tau_of_s(v.s0) for p, v in zip(self.paths, sc.vehicles, strict=True)], dtype=float
         )
         self._s0 = np.array([v.s0 for v in sc.vehicles], dtype=np.float64)
-        self.max_pitch = np.deg2rad(sc.episode.max_pitch_deg)
-        # per-step process constants and preallocated random-number buffers
+        #: Pitch-angle bound of the episode (rad), a failure above it.
+        self.max_pitch = float(np.deg2rad(sc.episode.max_pitch_deg))
         self.max_dist = float(sc.episode.max_path_distance)
-        self._max_pitch = float(self.max_pitch)
         self.max_speed = float(sc.episode.max_speed)
         self.max_rate = float(sc.episode.max_rate)
+        # per-step process constants and preallocated random-number buffers
         cu = d.current
         self._use_gm = bool(cu.enabled and cu.gm_sigma > 0)
         self._gm_c1 = float(self.dt / cu.gm_tau) if self._use_gm else 0.0
@@ -137,23 +139,37 @@ class BatchSim:
         self._gm_z = np.zeros((B, 2))
         self._dropout = float(d.comm.dropout)
         self._drop = np.zeros((B, N, N) if self._dropout > 0 else (1, 1, 1))
-        self._kern = step_kernel(B)
-        self._env_kern = None
-        self._envargs = ()
-
-    def _attach_env(self, kernel, envargs: tuple) -> None:
-        """Route env steps/resets through ``kernel``: the environment layer's fused step
-        (:mod:`uuv_marl.envs.batch`), called with the simulator's arguments followed by
-        ``(env_on, obs_on, *envargs)``."""
-        self._env_kern = kernel
-        self._envargs = envargs
+        self._gam = np.zeros((B, N))  # the kernel's γ_j scratch
+        # the fused step's grouped arguments (the arrays are updated in place)
+        self._S = K.State(
+            self.eta, self.nu, self.ctrl, self.diag, self.Pplant, self.cur, self.cur_mean,
+            self.gm, self.recv, self.gamma_hist, self.ce, self._gam, self.tau_ref, self.tau,
+            self.t, self.steps,
+        )  # fmt: skip
+        self._R = K.Draws(self.noise, self._gm_z, self._drop)
+        self._model = K.Model(self.Pm, self.G, self.sigma, self.tau_max, self.tau_lim)
+        self._bank = K.Bank(self.bank.breaks, self.bank.kinds, self.bank.coef, self.bank.nseg)
+        self._graph = K.Graph(self.A, self.deg, self.ell)
+        cfg = np.zeros(K.N_CFG)
+        cfg[K.K_DT] = self.dt
+        cfg[K.K_ALPHA] = self.alpha
+        cfg[K.K_GM_C1] = self._gm_c1
+        cfg[K.K_GM_C2] = self._gm_c2
+        cfg[K.K_DROPOUT] = self._dropout
+        self._cfg = cfg
+        self._flags = np.zeros(K.N_FLAGS, dtype=np.int64)
+        self._flags[K.I_RECV] = self.use_recv
+        self._flags[K.I_NOISE] = self.use_noise
+        self._flags[K.I_GM] = self._use_gm
+        self._flags[K.I_CTRL] = self.ctrl_kind
 
     # ------------------------------------------------------------------ reset
-    def reset(self, rng: np.random.Generator, envs=None) -> None:
-        """Reset all environments (or the boolean/int index ``envs``) drawing from ``rng``."""
-        self._reset(rng, envs, False)
+    def reset(self, rng: np.random.Generator, envs=None, outputs: StepOutputs | None = None):
+        """Reset all environments (or the boolean/int index ``envs``) drawing from ``rng``.
 
-    def _reset(self, rng, envs, observe: bool) -> None:
+        ``outputs`` (optional, :class:`~uuv_marl.kernel.StepOutputs`): an outputs stage
+        run in the same compiled call, observing only (the environment layer's
+        observations of the reset environments)."""
         idx = np.arange(self.B) if envs is None else np.arange(self.B)[envs]
         k = idx.shape[0]
         if k == 0:
@@ -181,11 +197,7 @@ class BatchSim:
             cur[:, 0] = d.current.speed * np.cos(ang)
             cur[:, 1] = d.current.speed * np.sin(ang)
         C = np.zeros((k, N, L.NC))
-        C[:, :, L.C_TAU] = self._tau0
-        C[:, :, L.C_S] = self._s0
-        C[:, :, L.C_R1F] = nu[:, :, 4]
-        C[:, :, L.C_Q1F] = nu[:, :, 3]
-        C[:, :, L.C_VDF] = self.scenario.coordination.v_D
+        L.init_controller_state(C, self._tau0, self._s0, nu, self.scenario.coordination.v_D)
         self.eta[idx] = eta
         self.nu[idx] = nu
         self.cur_mean[idx] = cur
@@ -204,7 +216,7 @@ class BatchSim:
             self.noise[idx] = rng.standard_normal((k, N, 10))
         active = np.zeros(self.B, dtype=np.bool_)
         active[idx] = True
-        self._call(self._zero_act, False, 0, False, False, True, active, False, observe)
+        self._call(self._zero_act, False, 0, False, active, outputs)
 
     # ------------------------------------------------------------------ step
     @property
@@ -213,7 +225,11 @@ class BatchSim:
         return self.ctrl[:, :, L.C_S] / self.ell
 
     def step(
-        self, rng: np.random.Generator, action: np.ndarray | None = None, mode: str = "reference"
+        self,
+        rng: np.random.Generator,
+        action: np.ndarray | None = None,
+        mode: str = "reference",
+        outputs: StepOutputs | None = None,
     ):
         """Advance every environment by one control period ``dt``.
 
@@ -222,44 +238,47 @@ class BatchSim:
         :mod:`uuv_marl.residual`) and applied over the step; then the new state is measured
         and the reference controller computes the next τ_ref.  Random draws, in order:
         current (Gauss-Markov), measurement noise, communication dropout.
+
+        ``outputs`` (optional, :class:`~uuv_marl.kernel.StepOutputs`): an outputs stage
+        run in the same compiled call after the step (the environment layer's rewards,
+        terminations and observations); it also stores the clipped action back into
+        ``action``, which must then be a C-contiguous float64 array.
         """
         if action is None:
-            self._advance(rng, self._zero_act, False, MODES[mode], False)
+            act, use_act = self._zero_act, False
         else:
-            act = np.ascontiguousarray(action, dtype=np.float64)
-            self._advance(rng, act, True, MODES[mode], False)
-
-    def _advance(self, rng, act, use_act: bool, mode: int, env_on: bool) -> None:
-        """Draw this step's random numbers (in the documented order), then one kernel call."""
+            act, use_act = np.ascontiguousarray(action, dtype=np.float64), True
         if self._use_gm:
             rng.standard_normal(out=self._gm_z)
         if self.use_noise:
             rng.standard_normal(out=self.noise)
         if self.use_recv and self._dropout > 0:
             rng.random(out=self._drop)
-        self._call(act, use_act, mode, True, True, True, self._all, env_on, env_on)
+        self._call(act, use_act, MODES[mode], True, self._all, outputs)
 
-    def _call(self, act, use_act, mode, do_proc, do_apply, do_control, active, env_on, obs_on):
-        args = (
-            self.eta, self.nu, self.ctrl, self.diag, self.Pplant, self.Pm, self.G,
-            self.bank.breaks, self.bank.kinds, self.bank.coef, self.bank.nseg, self.A, self.deg,
-            self.ell, self.recv, self.use_recv, self.ce, self.noise, self.use_noise, self.sigma,
-            self.cur, self.cur_mean, self.gm, self._gm_z, self._gm_c1, self._gm_c2, self._use_gm,
-            self.gamma_hist, self._drop, self._dropout, act, use_act, mode, self.alpha,
-            self.tau_max, self.tau_lim, self.ctrl_kind, self.dt, self.tau_ref, self.tau, self.t,
-            self.steps, do_proc, do_apply, do_control, active,
+    def _call(self, act, use_act, mode, step: bool, active, outputs) -> None:
+        """One fused kernel call: a step (phases 1-3) or a reset's re-measurement (phase 3
+        only), then the outputs stage if any (scoring on steps, observing always)."""
+        f = self._flags
+        f[K.I_ACT] = use_act
+        f[K.I_MODE] = mode
+        f[K.I_PROC] = step
+        f[K.I_APPLY] = step
+        f[K.I_CONTROL] = True
+        o = NO_OUTPUTS if outputs is None else outputs
+        f[K.I_SCORE] = step and outputs is not None
+        f[K.I_OBSERVE] = outputs is not None
+        pick(o.twins, self.B)(
+            self._S, act, self._R, self._model, self._bank, self._graph, self._cfg, f, active,
+            o.arrays, o.config,
         )  # fmt: skip
-        if env_on or obs_on:
-            self._env_kern(*args, env_on, obs_on, *self._envargs)
-        else:
-            self._kern(*args)
 
     def failures(self) -> np.ndarray:
         """Failure code per (env, vehicle) for the current state; see ``FAILURES``."""
         code = np.zeros((self.B, self.N), dtype=np.int64)
         failure_codes(
             self.eta, self.nu, self.diag, self.ctrl, self.bank.tau_max, self.max_dist,
-            self._max_pitch, self.max_speed, self.max_rate, code,
+            self.max_pitch, self.max_speed, self.max_rate, code,
         )  # fmt: skip
         return code
 

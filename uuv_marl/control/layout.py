@@ -119,3 +119,17 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
     G[:, PG_M] = 0.0
     check_los_gains(G)
     return G
+
+
+def init_controller_state(C: np.ndarray, path_tau, s, nu, v_D: float) -> None:
+    """Initial controller state, in place: ``C`` (…, N, NC) is zeroed, the virtual targets
+    start at path parameter ``path_tau`` and arc length ``s`` (N,), the r1 / q1 filters at
+    the initial rates r(0), q(0) of ``nu`` (…, N, 5), the v̄_d filter at ``v_D`` and the
+    integrators at zero.  Used by the simulator's reset and by
+    :class:`~uuv_marl.control.policy.ReferenceController`."""
+    C[...] = 0.0
+    C[..., C_TAU] = path_tau
+    C[..., C_S] = s
+    C[..., C_R1F] = nu[..., 4]
+    C[..., C_Q1F] = nu[..., 3]
+    C[..., C_VDF] = v_D

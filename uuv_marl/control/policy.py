@@ -30,11 +30,9 @@ from numba import njit
 
 from uuv_marl import params as P_
 from uuv_marl.control import layout as L
-from uuv_marl.control.guard import pitch_guard
-from uuv_marl.control.paper import paper_control
-from uuv_marl.control.pid import pid_control
+from uuv_marl.control.law import control_phase
 from uuv_marl.graph import CommGraph
-from uuv_marl.paths import PathBank, make_path
+from uuv_marl.paths import PathBank, build_paths
 
 __all__ = ["ReferenceController", "DIAGNOSTICS"]
 
@@ -55,35 +53,11 @@ DIAGNOSTICS = {
 
 
 @njit(cache=True)
-def _act(
-    kind, Pm, G, C, D, eta, nu, A, deg, recv, br, kd, cf, ns, dt, ce, tau
-):  # pragma: no cover - compiled
-    N = eta.shape[0]
-    # (D⁻¹Lγ)_i from the received γ_j; same arithmetic as uuv_marl.kernel.batch_step
-    for i in range(N):
-        gi = C[i, L.C_S] / G[i, L.ELL]
-        acc = 0.0
-        for j in range(N):
-            if A[i, j] != 0.0:
-                acc += A[i, j] * recv[i, j]
-        ce[i] = gi - acc / deg[i] if deg[i] > 0.0 else 0.0
-    for i in range(N):
-        e = eta[i]
-        n = nu[i]
-        if kind == L.CTRL_PID:
-            Tx, My, Mz = pid_control(
-                Pm, G[i], C[i], e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], n[3], n[4],
-                ce[i], br[i], kd[i], cf[i], ns[i], dt, D[i],
-            )  # fmt: skip
-        else:
-            Tx, My, Mz = paper_control(
-                Pm, G[i], C[i], e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], n[3], n[4],
-                ce[i], br[i], kd[i], cf[i], ns[i], dt, D[i],
-            )  # fmt: skip
-            My = pitch_guard(My, e[3], G[i])
-        tau[i, 0] = Tx
-        tau[i, 1] = My
-        tau[i, 2] = Mz
+def _act(eta, nu, C, D, Pm, G, bank, graph, recv, gam, ce, sensor, kind, dt, tau):
+    """The environment's control phase (:func:`~uuv_marl.control.law.control_phase`) on
+    one environment: arrays shaped (1, N, …), γ from ``recv`` (1, N, N)."""
+    control_phase(0, eta, nu, C, D, Pm, G, bank, graph, recv, True, gam, ce, sensor, kind, dt,
+                  tau)  # fmt: skip
 
 
 class ReferenceController:
@@ -127,20 +101,29 @@ class ReferenceController:
                 raise ValueError(f"gains: expected shape ({N}, {L.NG}), got {G.shape}")
             L.check_los_gains(G)
         self.G = np.ascontiguousarray(G)
-        self.paths = [
-            make_path({"kind": v.path.kind, **v.path.as_dict()}, field=f"vehicles[{i}].path")
-            for i, v in enumerate(sc.vehicles)
-        ]
+        self.paths = build_paths(sc.vehicles)
         self.bank = PathBank(self.paths)
         graph = CommGraph(np.asarray(sc.coordination.adjacency))
         self.A = np.ascontiguousarray(graph.A, dtype=np.float64)
         self.deg = np.ascontiguousarray(graph.degree, dtype=np.float64)
         self.Pm = P_.get_params(sc.params).to_array()
         self.ell = self.G[:, L.ELL].copy()
-        self._C = np.zeros((N, L.NC))
-        self._D = np.zeros((N, L.ND))
-        self._ce = np.zeros(N)
-        self._tau = np.zeros((N, 3))
+        # one environment of the simulator's layout: (1, N, …)
+        self._C3 = np.zeros((1, N, L.NC))
+        self._D3 = np.zeros((1, N, L.ND))
+        self._ce3 = np.zeros((1, N))
+        self._tau3 = np.zeros((1, N, 3))
+        self._gam = np.zeros((1, N))
+        self._C, self._D, self._ce, self._tau = (
+            self._C3[0],
+            self._D3[0],
+            self._ce3[0],
+            self._tau3[0],
+        )
+        self._sensor = (np.zeros((1, N, 10)), np.zeros(10), False)
+        b = self.bank
+        self._bank = (b.breaks, b.kinds, b.coef, b.nseg)
+        self._graph = (self.A, self.deg)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -157,13 +140,8 @@ class ReferenceController:
         else:
             s = np.broadcast_to(np.asarray(s0, dtype=np.float64), (self.N,)).copy()
         nu0 = np.array([v.nu0 for v in sc.vehicles], dtype=np.float64)
-        C = self._C
-        C[...] = 0.0
-        C[:, L.C_TAU] = [p.tau_of_s(si) for p, si in zip(self.paths, s, strict=True)]
-        C[:, L.C_S] = s
-        C[:, L.C_R1F] = nu0[:, 4]
-        C[:, L.C_Q1F] = nu0[:, 3]
-        C[:, L.C_VDF] = sc.coordination.v_D
+        path_tau = [p.tau_of_s(si) for p, si in zip(self.paths, s, strict=True)]
+        L.init_controller_state(self._C, path_tau, s, nu0, sc.coordination.v_D)
         self._D[...] = 0.0
         self._tau[...] = 0.0
 
@@ -188,10 +166,9 @@ class ReferenceController:
             recv = np.ascontiguousarray(gamma_received, dtype=np.float64)
             if recv.shape != (N, N):
                 raise ValueError(f"gamma_received: expected shape ({N}, {N}), got {recv.shape}")
-        b = self.bank
         _act(
-            self._kind, self.Pm, self.G, self._C, self._D, eta, nu, self.A, self.deg, recv,
-            b.breaks, b.kinds, b.coef, b.nseg, self.dt, self._ce, self._tau,
+            eta[None], nu[None], self._C3, self._D3, self.Pm, self.G, self._bank, self._graph,
+            recv[None], self._gam, self._ce3, self._sensor, self._kind, self.dt, self._tau3,
         )  # fmt: skip
         return self._tau.copy()
 

@@ -9,8 +9,9 @@ and action-composition implementation.
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
+from numba import njit
 
+from uuv_marl.control.law import gamma_states
 from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, vehicle_observation
 from uuv_marl.envs.reward import (
     EXTRA_NAMES,
@@ -21,86 +22,69 @@ from uuv_marl.envs.reward import (
     vehicle_reward,
     weight_vector,
 )
-from uuv_marl.kernel import (
-    compile_twins,
-    env_apply,
-    env_control,
-    env_processes,
-    failure_code,
-    pick,
-)
+from uuv_marl.graph import coordination_error_i
+from uuv_marl.kernel import StepOutputs, compile_step, failure_code
 from uuv_marl.residual import MODES, TAU_MAX
 from uuv_marl.scenario import Scenario, load_scenario
 from uuv_marl.sim import F_OK, FAILURES, BatchSim
 
 __all__ = ["BatchEnv", "FAILURES", "OBS_DIM", "TERM_NAMES", "EXTRA_NAMES", "REWARD_BOUND"]
 
+#: Indices of the episode-limit vector of the outputs configuration.
+LIM_DIST, LIM_PITCH, LIM_SPEED, LIM_RATE, LIM_PENALTY = range(5)
 
-def _env_step_impl(
-    eta, nu, C, D, Pplant, Pm, G, br, kd, cf, ns, A, deg, ell, recv, use_recv, ce, noise,
-    use_noise, sigma, cur, cur_mean, gm, gm_z, gm_c1, gm_c2, use_gm, hist, drop, dropout, act,
-    use_act, mode, alpha, tau_max, tau_lim, ctrl_kind, dt, tau_ref, tau_out, t, steps,
-    do_proc, do_apply, do_control, active, env_on, obs_on, w, inv_tau_max, path_tau_max, max_dist,
-    max_pitch, max_speed, max_rate, n_steps, penalty, reward, terms, extra, ep_cost, ep_energy, failure,
-    terminated, truncated, obs,
-):  # fmt: skip
-    """The whole env step in one compiled call, per ``active`` environment b:
-    the simulator phases of :mod:`uuv_marl.kernel` (with ``env_on`` the clipped action is
-    stored back in ``act``: the observation's previous action), then (``env_on``)
-    rewards, episode sums, failure codes, termination, truncation and the failure penalty,
-    then (``obs_on``) observations.  Env outputs: reward (B, N), terms (B, N, N_TERMS),
-    extra (B, N, 5), ep_cost (B, N, N_TERMS) += −terms, ep_energy (B, N) += energy_J,
-    failure (B, N) int64, terminated / truncated (B,) bool, obs (B, N, OBS_DIM)."""
-    B = eta.shape[0]
+
+@njit(cache=True, inline="always")
+def env_outputs(b, view, model, bank, graph, gam, reward, terms, extra, ep_cost, ep_energy,
+                failure, terminated, truncated, obs, config, score, observe):  # fmt: skip
+    """The environment layer's outputs stage of the fused step
+    (:func:`uuv_marl.kernel.compile_step`), per environment b after the simulator phases:
+    (``score``) rewards, episode sums, failure codes, termination, truncation and the
+    failure penalty; (``observe``) observations.  Outputs: reward (B, N), terms
+    (B, N, N_TERMS), extra (B, N, 5), ep_cost (B, N, N_TERMS) += −terms, ep_energy (B, N)
+    += energy_J, failure (B, N) int64, terminated / truncated (B,) bool, obs (B, N, OBS_DIM).
+    ``config`` = (w, 1/τ_max, path τ_max (N,), limits (LIM_*), n_steps)."""
+    eta, nu, C, D, ce, recv, act, tau_ref, tau_out, steps, noise, use_recv, use_noise, dt = view
+    Pm, G, sigma, tau_max, tau_lim = model
+    A, deg, ell = graph
+    w, inv_tau_max, path_tau_max, lim, n_steps = config
     N = eta.shape[1]
-    for b in prange(B):
-        if not active[b]:
-            continue
-        if do_proc:
-            env_processes(b, C, A, ell, recv, use_recv, cur, cur_mean, gm, gm_z, gm_c1, gm_c2,
-                          use_gm, hist, drop, dropout)  # fmt: skip
-        if do_apply:
-            env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_lim, dt,
-                      tau_ref, tau_out, env_on)  # fmt: skip
-        if do_control:
-            env_control(b, eta, nu, C, D, Pm, G, br, kd, cf, ns, A, deg, recv, use_recv, ce,
-                        noise, use_noise, sigma, ctrl_kind, dt, tau_ref)  # fmt: skip
-        if do_proc:
-            t[b] += dt
-            steps[b] += 1
-        if env_on:
-            term = False
+    g = gam[b]
+    gamma_states(C[b], G, g)  # γ after this step's control
+    if score:
+        term = False
+        for i in range(N):
+            cerr = coordination_error_i(i, g[i], g, A, deg)
+            vehicle_reward(
+                b, i, eta, nu, D, bank, tau_out, inv_tau_max, tau_lim, w, dt, cerr, reward, terms,
+                extra, not use_noise,
+            )  # fmt: skip
+            for k in range(terms.shape[2]):
+                ep_cost[b, i, k] -= terms[b, i, k]
+            ep_energy[b, i] += extra[b, i, 0]
+            code = failure_code(
+                eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], lim[LIM_DIST],
+                lim[LIM_PITCH], lim[LIM_SPEED], lim[LIM_RATE],
+            )  # fmt: skip
+            failure[b, i] = code
+            if code != F_OK:
+                term = True
+        terminated[b] = term
+        truncated[b] = steps[b] >= n_steps and not term
+        if term:
+            pen = failure_penalty(lim[LIM_PENALTY], n_steps - steps[b])
             for i in range(N):
-                vehicle_reward(
-                    b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau_out, inv_tau_max, tau_lim,
-                    w, dt, reward, terms, extra, not use_noise,
-                )  # fmt: skip
-                for k in range(terms.shape[2]):
-                    ep_cost[b, i, k] -= terms[b, i, k]
-                ep_energy[b, i] += extra[b, i, 0]
-                code = failure_code(
-                    eta[b, i], nu[b, i], D[b, i], C[b, i], path_tau_max[i], max_dist, max_pitch,
-                    max_speed, max_rate,
-                )  # fmt: skip
-                failure[b, i] = code
-                if code != F_OK:
-                    term = True
-            terminated[b] = term
-            truncated[b] = steps[b] >= n_steps and not term
-            if term:
-                pen = failure_penalty(penalty, n_steps - steps[b])
-                for i in range(N):
-                    reward[b, i] -= pen
-        if obs_on:
-            tfrac = steps[b] / n_steps
-            for i in range(N):
-                vehicle_observation(
-                    b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br,
-                    kd, cf, ns, tau_ref, inv_tau_max, act, tfrac, obs,
-                )  # fmt: skip
+                reward[b, i] -= pen
+    if observe:
+        tfrac = steps[b] / n_steps
+        for i in range(N):
+            vehicle_observation(
+                b, i, eta, nu, (noise, sigma, use_noise), D, G, ce, gam, recv, use_recv, A, bank,
+                tau_ref, inv_tau_max, act, tfrac, obs,
+            )  # fmt: skip
 
 
-_ENV_STEP = compile_twins(_env_step_impl, "env_step")
+_ENV_STEP = compile_step(env_outputs, "env_step")
 
 
 class BatchEnv:
@@ -152,16 +136,17 @@ class BatchEnv:
         self.failure = np.zeros((B, N), dtype=np.int64)
         self.terminated = np.zeros(B, dtype=bool)
         self.truncated = np.zeros(B, dtype=bool)
-        self._all = np.ones(B, dtype=np.bool_)
         # one fused compiled call per step / reset fills all of the above
         s = self.sim
-        self._kern = pick(_ENV_STEP, B)
-        self._envargs = (
-            np.ascontiguousarray(self.w, dtype=np.float64), 1.0 / s.tau_max, s.bank.tau_max,
-            s.max_dist, s._max_pitch, s.max_speed, s.max_rate, int(self.n_steps),
-            self.failure_penalty, self.reward,
-            self.terms, self.extra, self.ep_cost, self.ep_energy, self.failure,
-            self.terminated, self.truncated,
+        lim = np.zeros(5)
+        lim[LIM_DIST] = s.max_dist
+        lim[LIM_PITCH] = s.max_pitch
+        lim[LIM_SPEED] = s.max_speed
+        lim[LIM_RATE] = s.max_rate
+        lim[LIM_PENALTY] = self.failure_penalty
+        self._config = (
+            np.ascontiguousarray(self.w, dtype=np.float64), 1.0 / s.tau_max,
+            np.ascontiguousarray(s.bank.tau_max, dtype=np.float64), lim, int(self.n_steps),
         )  # fmt: skip
         self._new_obs(np.zeros)  # zeros until the first reset
 
@@ -170,12 +155,16 @@ class BatchEnv:
         writes every row), so arrays handed out earlier are never overwritten and adapters
         need not copy."""
         self.obs = alloc((self.B, self.N, OBS_DIM), dtype=np.float32)
-        self.sim._attach_env(self._kern, self._envargs + (self.obs,))
+        arrays = (
+            self.reward, self.terms, self.extra, self.ep_cost, self.ep_energy, self.failure,
+            self.terminated, self.truncated, self.obs,
+        )  # fmt: skip
+        self._outputs = StepOutputs(_ENV_STEP, arrays, self._config)
 
     def reset(self, rng: np.random.Generator, envs=None) -> np.ndarray:
         """Reset all environments (or the mask/index ``envs``); returns ``obs`` (B, N, D)."""
         if envs is None:
-            active = self._all
+            active = slice(None)
             self._new_obs()
         else:  # partial reset: rows of the current buffer (the VecEnv's auto-reset)
             active = np.zeros(self.B, dtype=np.bool_)
@@ -186,7 +175,7 @@ class BatchEnv:
         self.failure[active] = F_OK
         self.terminated[active] = False
         self.truncated[active] = False
-        self.sim._reset(rng, active, True)  # also fills obs of the reset environments
+        self.sim.reset(rng, envs, self._outputs)  # also fills obs of the reset environments
         return self.obs
 
     def step(self, rng: np.random.Generator, action: np.ndarray | None = None):
@@ -201,11 +190,10 @@ class BatchEnv:
         self._new_obs()
         mode = self.mode
         if action is None or mode == "reference":
-            self.sim._advance(rng, self.action, False, MODES[mode], True)
-        else:
-            if action is not self.action:  # (the VecEnv writes into it directly)
-                np.copyto(self.action, action)  # clipped to [-1, 1] in the kernel
-            self.sim._advance(rng, self.action, True, MODES[mode], True)
+            self.action[...] = 0.0  # (what the kernel stores back for an ignored action)
+        elif action is not self.action:  # (the VecEnv writes into it directly)
+            np.copyto(self.action, action)  # clipped to [-1, 1] in the kernel
+        self.sim.step(rng, self.action, mode, self._outputs)
         return self.obs, self.reward, self.terminated, self.truncated, self.failure
 
     # ------------------------------------------------------------------

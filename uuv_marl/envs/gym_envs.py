@@ -29,10 +29,9 @@ from uuv_marl.envs.parallel import (
     failure_strings,
     fill_doc,
     make_viewer,
-    residual_scale,
 )
 from uuv_marl.envs.reward import TERM_NAMES, failure_penalty
-from uuv_marl.residual import TAU_MAX
+from uuv_marl.residual import TAU_MAX, residual_scale
 from uuv_marl.scenario import Scenario, load_scenario
 from uuv_marl.sim import FAILURES
 

@@ -27,6 +27,8 @@ from typing import NamedTuple
 from numba import njit
 
 from uuv_marl.control import layout as L
+from uuv_marl.control.law import measure
+from uuv_marl.graph import relative_progress
 from uuv_marl.paths import path_curvature, path_eval
 
 __all__ = [
@@ -172,23 +174,18 @@ def _put(o, k, x):
 
 @njit(cache=True, inline="always")
 def vehicle_observation(
-    b, i, eta, nu, noise, sigma, use_noise, D, C, G, ce, recv, use_recv, A, br, kd, cf, ns,
-    tau_ref, inv_tau_max, prev_act, tfrac_b, out,
+    b, i, eta, nu, sensor, D, G, ce, gam, recv, use_recv, A, bank, tau_ref, inv_tau_max,
+    prev_act, tfrac_b, out,
 ):  # fmt: skip
     """Fill ``out[b, i]`` (OBS_DIM,) for vehicle ``i`` of environment ``b``: the entries of
-    :data:`OBS_LAYOUT`, each times its :data:`SCALE` (τ_ref times ``inv_tau_max``)."""
-    N = eta.shape[1]
+    :data:`OBS_LAYOUT`, each times its :data:`SCALE` (τ_ref times ``inv_tau_max``).
+    ``sensor`` = (noise, sigma, use_noise) (:func:`uuv_marl.control.law.measure`), ``gam``
+    (B, N) the exact γ_j, ``bank`` = (breaks, kinds, coef, nseg)."""
+    noise, sigma, use_noise = sensor
+    br, kd, cf, ns = bank
     o = out[b, i]
     d = D[b, i]
-    n = nu[b, i]
-    if use_noise:
-        mu = n[0] + sigma[5] * noise[b, i, 5]
-        mv = n[1] + sigma[6] * noise[b, i, 6]
-        mw = n[2] + sigma[7] * noise[b, i, 7]
-        mq = n[3] + sigma[8] * noise[b, i, 8]
-        mr = n[4] + sigma[9] * noise[b, i, 9]
-    else:
-        mu, mv, mw, mq, mr = n[0], n[1], n[2], n[3], n[4]
+    _, _, _, _, _, mu, mv, mw, mq, mr = measure(eta[b, i], nu[b, i], noise[b, i], sigma, use_noise)
     _put(o, IX.x1, d[L.D_X1] * SCALE.x1)
     _put(o, IX.y1, d[L.D_Y1] * SCALE.y1)
     _put(o, IX.z1, d[L.D_Z1] * SCALE.z1)
@@ -215,18 +212,8 @@ def vehicle_observation(
         _put(o, IX.c1_ahead_0m + 2 * m, c1 * SCALE.c1_ahead_0m)
         _put(o, IX.c2_ahead_0m + 2 * m, c2 * SCALE.c2_ahead_0m)
     _put(o, IX.coord_error, ce[b, i] * SCALE.coord_error)
-    gi = C[b, i, L.C_S] / G[i, L.ELL]
-    lo = math.inf
-    hi = -math.inf
-    for j in range(N):
-        if A[i, j] != 0.0:
-            gj = recv[b, i, j] if use_recv else C[b, j, L.C_S] / G[j, L.ELL]
-            dg = gi - gj
-            lo = min(lo, dg)
-            hi = max(hi, dg)
-    if lo > hi:
-        lo = 0.0
-        hi = 0.0
+    g = gam[b]
+    lo, hi = relative_progress(i, g[i], recv[b, i] if use_recv else g, A)
     _put(o, IX.rel_progress_min, lo * SCALE.rel_progress_min)
     _put(o, IX.rel_progress_max, hi * SCALE.rel_progress_max)
     for j in range(3):

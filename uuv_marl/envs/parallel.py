@@ -28,7 +28,7 @@ from pettingzoo import ParallelEnv
 from uuv_marl.envs.batch import BatchEnv
 from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, obs_table
 from uuv_marl.envs.reward import REWARD_BOUND, TERM_NAMES, failure_penalty
-from uuv_marl.residual import TAU_MAX
+from uuv_marl.residual import TAU_MAX, residual_scale
 from uuv_marl.scenario import Scenario, load_scenario
 from uuv_marl.sim import FAILURES
 
@@ -63,16 +63,6 @@ def check_render_mode(render_mode):
             f"got {render_mode!r}"
         )
     return render_mode
-
-
-def residual_scale(mode: str, alpha: float, tau_max) -> np.ndarray:
-    """Per-component factor s with ``residual = s ⊙ a`` for the clipped action ``a``."""
-    tm = np.asarray(tau_max, dtype=np.float64)
-    if mode == "residual":
-        return float(alpha) * tm
-    if mode == "direct":
-        return tm.copy()
-    return np.zeros(3)
 
 
 def failure_strings(batch: BatchEnv, names) -> list[str]:

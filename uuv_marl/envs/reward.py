@@ -85,33 +85,29 @@ def weight_vector(weights) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def vehicle_reward(
-    b, i, eta, nu, D, C, G, A, deg, br, kd, cf, ns, tau, inv_tau_max, tau_lim, w, dt, reward,
-    terms, extra, exact_diag,
+    b, i, eta, nu, D, bank, tau, inv_tau_max, tau_lim, w, dt, cerr, reward, terms, extra,
+    exact_diag,
 ):  # fmt: skip
-    """Reward, weighted terms and extras of vehicle ``i`` of environment ``b`` (see module).
+    """Reward, weighted terms and extras of vehicle ``i`` of environment ``b`` (see module);
+    ``cerr`` its coordination error (D⁻¹Lγ)_i from the exact γ
+    (:func:`uuv_marl.graph.coordination_error_i`), ``bank`` = (breaks, kinds, coef, nseg).
 
     ``exact_diag``: the controller's diagnostics ``D[b, i]`` were computed this step from
     the *true* state (no sensor noise), at the same virtual target and with the same
     functions (:func:`uuv_marl.frame.target_errors`), so its errors are bit-identical to
     recomputing them here and are reused.
     """
-    N = eta.shape[1]
     e = eta[b, i]
     n = nu[b, i]
     if exact_diag:
         d = D[b, i]
         x1, y1, z1, psi_e, th_e = d[L.D_X1], d[L.D_Y1], d[L.D_Z1], d[L.D_PSIE], d[L.D_THE]
     else:
+        br, kd, cf, ns = bank
         t = D[b, i, L.D_TAU]
         pe = path_eval(br[i], kd[i], cf[i], ns[i], t)
         r = target_errors(e[0], e[1], e[2], e[3], e[4], n[0], n[1], n[2], pe)
         x1, y1, z1, psi_e, th_e = r[0], r[1], r[2], r[3], r[4]
-    gi = C[b, i, L.C_S] / G[i, L.ELL]
-    acc = 0.0
-    for j in range(N):
-        if A[i, j] != 0.0:
-            acc += C[b, j, L.C_S] / G[j, L.ELL]
-    cerr = gi - acc / deg[i] if deg[i] > 0.0 else 0.0
     eff = 0.0
     sat = 0.0
     for j in range(3):

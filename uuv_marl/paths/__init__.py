@@ -43,6 +43,7 @@ _WHERE = {
     "SplinePath": "uuv_marl.paths.kinds.spline",
     "PATH_CLASSES": "registry",
     "make_path": "registry",
+    "build_paths": "registry",
     "PathSpecError": "uuv_marl.errors",  # its old home
 }
 

@@ -150,6 +150,15 @@ def make_path(spec: Mapping, field: str = "path") -> Path:
         raise PathSpecError(e.field, e.detail) from None
 
 
+def build_paths(vehicles) -> list[Path]:
+    """The path of every vehicle of a scenario (``scenario.vehicles``, each with a ``path``
+    spec), validated as in a scenario file (errors name ``vehicles[i].path.key``)."""
+    return [
+        make_path({"kind": v.path.kind, **v.path.as_dict()}, field=f"vehicles[{i}].path")
+        for i, v in enumerate(vehicles)
+    ]
+
+
 def __getattr__(name: str):
     if name == "PATH_CLASSES":  # kind name -> class (the registry's view before it existed)
         return {k: v.cls for k, v in path_kinds().items()}
