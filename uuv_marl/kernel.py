@@ -1,23 +1,36 @@
 """The fused, compiled batch step: disturbance processes → composition → RK4 → controller.
 
 One call advances every (environment, vehicle) pair by one 20 Hz control period.  It is
-the only place that glues the per-equation kernels together.  Per environment, in order
-(:func:`env_processes`, :func:`env_apply`, :func:`env_control`, each switched by a flag):
+the only place that glues the per-equation kernels together, and the phase sequence is
+written once, in :func:`_step_impl`.  Per environment, in order (each switched by a flag):
 
-1. ``do_proc``: the disturbance processes driven by random numbers drawn beforehand in
-   Python (Gauss-Markov ocean current, communication delay line and dropout);
-2. ``do_apply``: compose the action with τ_ref (:mod:`uuv_marl.residual`), one RK4 step;
-3. ``do_control``: (D⁻¹Lγ)_i from the received γ, reference controller on the measured
-   state → τ_ref for the next step; then (``do_proc``) t += dt, steps += 1.
+1. processes (:func:`env_processes`): the disturbance processes driven by random numbers
+   drawn beforehand in Python (Gauss-Markov ocean current, communication delay line and
+   dropout);
+2. apply (:func:`env_apply`): compose the action with τ_ref (:mod:`uuv_marl.residual`),
+   one RK4 step;
+3. control (:func:`uuv_marl.control.law.control_phase`): (D⁻¹Lγ)_i from the received γ,
+   reference controller on the measured state → τ_ref for the next step; then (with
+   phase 1) t += dt, steps += 1;
+4. outputs: a stage bound when the step is compiled (:func:`compile_step`).  The
+   simulator's own step (:data:`STEP`, :class:`uuv_marl.sim.BatchSim`) binds
+   :func:`no_outputs`; the environment layer binds its rewards, failures, termination and
+   observations (:func:`uuv_marl.envs.batch.env_outputs`) and hands them to
+   :meth:`BatchSim.step <uuv_marl.sim.BatchSim.step>` as :class:`StepOutputs`, so the
+   simulator never knows about environments.
 
-These are inlined into two compiled loops over environments: the
-simulator's :func:`_step_impl` here, and the environment layer's step
-(:mod:`uuv_marl.envs.batch`), which adds rewards, failures, termination and observations
-in the same call.  Each loop is one Python function compiled twice
-(:func:`compile_twins`): with ``parallel=True`` (``prange`` over environments) and
-serially (no thread-pool launch: faster for a handful of environments).  Environments are
-independent, so both give bit-identical results.  With ``NUMBA_DISABLE_JIT=1`` the very
-same code runs as plain Python.
+Arguments are grouped (no function takes more than 20): the written arrays in
+:class:`State`, this step's random numbers in :class:`Draws`, the read-only
+:class:`Model`, :class:`Bank` (paths) and :class:`Graph` NamedTuples, a float
+configuration vector (``K_*`` indices) and an int flag vector (``I_*``).  Every tuple is
+unpacked into locals before the ``prange`` loop: numba loses writes through a tuple
+inside it, and reads through a tuple argument there are several times slower.
+
+Each compilation is one Python function compiled twice (:func:`compile_twins`): with
+``parallel=True`` (``prange`` over environments) and serially (no thread-pool launch:
+faster for a handful of environments).  Environments are independent, so both give
+bit-identical results.  With ``NUMBA_DISABLE_JIT=1`` the very same code runs as plain
+Python.
 """
 
 from __future__ import annotations
