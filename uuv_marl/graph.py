@@ -7,54 +7,13 @@ consensus still holds.  Graphs that are not strongly connected are rejected.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
-from numba import njit
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order
 
 from uuv_marl.errors import GraphError
-
-
-@njit(cache=True, inline="always")
-def coordination_error_i(i, gamma_i, gamma_seen, A, deg):
-    """(D⁻¹Lγ)_i = γ_i − (1/d_i) Σ_j a_ij γ_j, row i of eq. (37); 0 without neighbours.
-
-    ``gamma_seen[j]`` is the γ_j vehicle i uses (the one it received, or the exact one);
-    only entries with ``A[i, j] ≠ 0`` are read.  The one implementation of the rule: the
-    step kernel, the reward, :class:`~uuv_marl.control.policy.ReferenceController` and
-    :meth:`CommGraph.coordination_error` all call it."""
-    acc = 0.0
-    for j in range(A.shape[1]):
-        if A[i, j] != 0.0:
-            acc += A[i, j] * gamma_seen[j]
-    return gamma_i - acc / deg[i] if deg[i] > 0.0 else 0.0
-
-
-@njit(cache=True, inline="always")
-def relative_progress(i, gamma_i, gamma_seen, A):
-    """(min_j, max_j) of γ_i − γ_j over the neighbours j of i (``gamma_seen`` as in
-    :func:`coordination_error_i`); (0, 0) without neighbours."""
-    lo = math.inf
-    hi = -math.inf
-    for j in range(A.shape[1]):
-        if A[i, j] != 0.0:
-            dg = gamma_i - gamma_seen[j]
-            lo = min(lo, dg)
-            hi = max(hi, dg)
-    if lo > hi:
-        lo = 0.0
-        hi = 0.0
-    return lo, hi
-
-
-@njit(cache=True)
-def _coordination_errors(gamma, A, deg, out):  # pragma: no cover - compiled
-    for k in range(gamma.shape[0]):
-        for i in range(gamma.shape[1]):
-            out[k, i] = coordination_error_i(i, gamma[k, i], gamma[k], A, deg)
 
 
 class CommGraph:
@@ -143,11 +102,14 @@ class CommGraph:
         return [int(j) for j in np.nonzero(self.A[i])[0]]
 
     def coordination_error(self, gamma: np.ndarray) -> np.ndarray:
-        """γ̃ = D⁻¹ L γ, eq. (37); γ shaped (…, n) (:func:`coordination_error_i` per row)."""
+        """γ̃ = D⁻¹ L γ, eq. (37); γ shaped (…, n)
+        (:func:`uuv_marl.coordination.coordination_error_i` per row)."""
+        from uuv_marl.coordination import coordination_errors  # numba, only when used
+
         g = np.asarray(gamma, dtype=np.float64)
         if g.shape[-1:] != (self.n,):
             raise GraphError("gamma", f"last axis must have length {self.n}, got shape {g.shape}")
         flat = np.ascontiguousarray(g.reshape(-1, self.n))
         out = np.empty_like(flat)
-        _coordination_errors(flat, self.A, self.degree, out)
+        coordination_errors(flat, self.A, self.degree, out)
         return out.reshape(g.shape)

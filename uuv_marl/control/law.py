@@ -3,7 +3,7 @@
 :func:`control_phase` is what the simulator's step kernel (:mod:`uuv_marl.kernel`) runs
 after the RK4 step, and what :class:`~uuv_marl.control.policy.ReferenceController` runs
 on the state you pass it: the exact γ of every vehicle, the coordination error
-(D⁻¹Lγ)_i of eq. (37) from the γ each vehicle uses (:func:`uuv_marl.graph.coordination_error_i`),
+(D⁻¹Lγ)_i of eq. (37) from the γ each vehicle uses (:func:`uuv_marl.coordination.coordination_error_i`),
 then the reference law on each vehicle's *measured* state (:func:`measure`) → τ_ref.
 """
 
@@ -15,7 +15,7 @@ from uuv_marl.control import layout as L
 from uuv_marl.control.guard import pitch_guard
 from uuv_marl.control.paper import paper_control
 from uuv_marl.control.pid import pid_control
-from uuv_marl.graph import coordination_error_i
+from uuv_marl.coordination import coordination_error_i
 
 __all__ = ["measure", "gamma_states", "vehicle_control", "control_phase"]
 

@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from uuv_marl.control.law import gamma_states
+from uuv_marl.coordination import coordination_error_i
 from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, vehicle_observation
 from uuv_marl.envs.reward import (
     EXTRA_NAMES,
@@ -22,7 +23,6 @@ from uuv_marl.envs.reward import (
     vehicle_reward,
     weight_vector,
 )
-from uuv_marl.graph import coordination_error_i
 from uuv_marl.kernel import StepOutputs, compile_step, failure_code
 from uuv_marl.residual import MODES, TAU_MAX
 from uuv_marl.scenario import Scenario, load_scenario

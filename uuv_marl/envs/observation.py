@@ -28,7 +28,7 @@ from numba import njit
 
 from uuv_marl.control import layout as L
 from uuv_marl.control.law import measure
-from uuv_marl.graph import relative_progress
+from uuv_marl.coordination import relative_progress
 from uuv_marl.paths import path_curvature, path_eval
 
 __all__ = [

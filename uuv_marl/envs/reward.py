@@ -90,7 +90,7 @@ def vehicle_reward(
 ):  # fmt: skip
     """Reward, weighted terms and extras of vehicle ``i`` of environment ``b`` (see module);
     ``cerr`` its coordination error (D⁻¹Lγ)_i from the exact γ
-    (:func:`uuv_marl.graph.coordination_error_i`), ``bank`` = (breaks, kinds, coef, nseg).
+    (:func:`uuv_marl.coordination.coordination_error_i`), ``bank`` = (breaks, kinds, coef, nseg).
 
     ``exact_diag``: the controller's diagnostics ``D[b, i]`` were computed this step from
     the *true* state (no sensor noise), at the same virtual target and with the same
