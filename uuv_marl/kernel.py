@@ -143,13 +143,22 @@ def env_apply(b, eta, nu, Pplant, cur, act, use_act, mode, alpha, tau_max, tau_l
         rk4_vehicle(plant_params(Pplant, b, i), eta[b, i], nu[b, i], to, cur[b], tau_lim, dt)
 
 
+@njit(cache=True, inline="always")
+def advance_clock(b, t, steps, dt):
+    """t += dt, steps += 1 for environment ``b``."""
+    t[b] += dt
+    steps[b] += 1
+
+
 # ---------------------------------------------------------------- kernel arguments
 class State(NamedTuple):
     """The arrays the step writes (all C-contiguous, updated in place): η, ν (B, N, 5);
     C (B, N, NC); D (B, N, ND); Pplant (B, N, n_params) or (1, 1, n_params) shared; cur,
     cur_mean (B, 3); gm (B, 2) Gauss-Markov current state; recv (B, N, N) the γ_j last
     received by i; hist (delay+1, B, N) γ delay line; ce (B, N) (D⁻¹Lγ)_i; gam (B, N)
-    γ_j scratch; τ_ref, τ_out (B, N, 3); t (B,) float; steps (B,) int64."""
+    γ_j scratch; τ_ref, τ_out (B, N, 3).  (The per-environment t and steps are
+    arguments of their own: numba loses writes to a 1-D array taken from a tuple and
+    indexed by the ``prange`` index.)"""
 
     eta: np.ndarray
     nu: np.ndarray
@@ -165,8 +174,6 @@ class State(NamedTuple):
     gam: np.ndarray
     tau_ref: np.ndarray
     tau_out: np.ndarray
-    t: np.ndarray
-    steps: np.ndarray
 
 
 class Draws(NamedTuple):
@@ -217,7 +224,7 @@ N_FLAGS = 11
 
 
 @njit(cache=True, inline="always")
-def no_outputs(b, view, model, bank, graph, gam, o0, o1, o2, o3, o4, o5, o6, o7, o8, config,
+def no_outputs(b, view, model, bank, graph, gam, o0, o1, o2, o3, o4, o5, o6, e0, e1, config,
                score, observe):  # fmt: skip
     """The outputs stage of the simulator's own step: nothing."""
     return
@@ -228,24 +235,27 @@ def no_outputs(b, view, model, bank, graph, gam, o0, o1, o2, o3, o4, o5, o6, o7,
 OUTPUTS = no_outputs
 
 
-def _step_impl(S, act, R, model, bank, graph, cfg, flags, active, outputs, out_config):
+def _step_impl(S, act, R, model, bank, graph, cfg, flags, active, t, steps, outputs, end0,
+               end1, out_config):  # fmt: skip
     """Advance (or just re-measure) every ``active`` (B,) environment in place: phases
     1-3 of the module docstring (each switched by ``flags``), then t += dt, steps += 1
     (with phase 1), then the outputs stage (``flags[I_SCORE]`` / ``flags[I_OBSERVE]``).
 
     ``S`` :class:`State`, ``act`` (B, N, 3) actions (the clipped ones are stored back when
     scoring), ``R`` :class:`Draws`, ``model`` :class:`Model`, ``bank`` :class:`Bank`,
-    ``graph`` :class:`Graph`, ``cfg`` (N_CFG,) float, ``flags`` (N_FLAGS,) int64.
-    ``outputs``: the nine arrays the outputs stage writes, ``out_config`` its read-only
-    configuration (opaque here: the simulator passes :data:`NO_OUTPUTS`).  Every tuple is
-    unpacked before the ``prange`` loop (numba loses writes through a tuple inside it).
+    ``graph`` :class:`Graph`, ``cfg`` (N_CFG,) float, ``flags`` (N_FLAGS,) int64; the
+    per-environment t (B,) float and steps (B,) int64.  ``outputs``: the seven arrays
+    (B, N, …) the outputs stage writes, ``end0``, ``end1`` its two per-environment (B,) ones,
+    ``out_config`` its read-only configuration (opaque here: the simulator passes
+    :data:`NO_OUTPUTS`).  Every tuple is unpacked before the ``prange`` loop (numba loses
+    writes through a tuple inside it), and no written (B,) array comes from a tuple.
     """
-    eta, nu, C, D, Pplant, cur, cur_mean, gm, recv, hist, ce, gam, tau_ref, tau_out, t, steps = S
+    eta, nu, C, D, Pplant, cur, cur_mean, gm, recv, hist, ce, gam, tau_ref, tau_out = S
     noise, gm_z, drop = R
     Pm, G, sigma, tau_max, tau_lim = model
     br, kd, cf, ns = bank
     A, deg, ell = graph
-    o0, o1, o2, o3, o4, o5, o6, o7, o8 = outputs
+    o0, o1, o2, o3, o4, o5, o6 = outputs
     dt = cfg[K_DT]
     alpha = cfg[K_ALPHA]
     gm_c1 = cfg[K_GM_C1]
@@ -275,13 +285,13 @@ def _step_impl(S, act, R, model, bank, graph, cfg, flags, active, outputs, out_c
             control_phase(b, eta, nu, C, D, Pm, G, (br, kd, cf, ns), (A, deg), recv, use_recv,
                           gam, ce, (noise, sigma, use_noise), ctrl_kind, dt, tau_ref)  # fmt: skip
         if do_proc:
-            t[b] += dt
-            steps[b] += 1
+            advance_clock(b, t, steps, dt)
         if score or observe:
             view = (eta, nu, C, D, ce, recv, act, tau_ref, tau_out, steps, noise, use_recv,
                     use_noise, dt)  # fmt: skip
             OUTPUTS(b, view, (Pm, G, sigma, tau_max, tau_lim), (br, kd, cf, ns), (A, deg, ell),
-                    gam, o0, o1, o2, o3, o4, o5, o6, o7, o8, out_config, score, observe)  # fmt: skip
+                    gam, o0, o1, o2, o3, o4, o5, o6, end0, end1, out_config, score,
+                    observe)  # fmt: skip
 
 
 def _named_copy(fn, name, env=None):
@@ -351,13 +361,15 @@ def step_kernel(batch_size: int):
 
 class StepOutputs(NamedTuple):
     """An outputs stage for :meth:`uuv_marl.sim.BatchSim.step` / ``reset``: the twins of
-    :func:`compile_step`, the nine arrays it writes and its read-only configuration."""
+    :func:`compile_step`, the seven (B, N, …) arrays it writes, its two (B,) ones and its
+    read-only configuration."""
 
     twins: tuple
     arrays: tuple
+    ends: tuple
     config: tuple
 
 
 _d1 = np.zeros(1)
 #: The outputs arguments of the simulator's own calls (never touched).
-NO_OUTPUTS = StepOutputs(STEP, (_d1,) * 9, (_d1,))
+NO_OUTPUTS = StepOutputs(STEP, (_d1,) * 7, (_d1, _d1), (_d1,))

@@ -76,7 +76,7 @@ class BatchSim:
         self.dt = sc.dt
         self.controller = controller
         self.ctrl_kind = L.CONTROLLERS[controller]
-        self.alpha = float(alpha)
+        self._alpha = float(alpha)
         self.tau_max = np.asarray(tau_max, dtype=np.float64).copy()
         self.paths = build_paths(sc)
         self.bank = PathBank(self.paths)
@@ -144,7 +144,6 @@ class BatchSim:
         self._S = K.State(
             self.eta, self.nu, self.ctrl, self.diag, self.Pplant, self.cur, self.cur_mean,
             self.gm, self.recv, self.gamma_hist, self.ce, self._gam, self.tau_ref, self.tau,
-            self.t, self.steps,
         )  # fmt: skip
         self._R = K.Draws(self.noise, self._gm_z, self._drop)
         self._model = K.Model(self.Pm, self.G, self.sigma, self.tau_max, self.tau_lim)
@@ -152,7 +151,7 @@ class BatchSim:
         self._graph = K.Graph(self.A, self.deg, self.ell)
         cfg = np.zeros(K.N_CFG)
         cfg[K.K_DT] = self.dt
-        cfg[K.K_ALPHA] = self.alpha
+        cfg[K.K_ALPHA] = self._alpha
         cfg[K.K_GM_C1] = self._gm_c1
         cfg[K.K_GM_C2] = self._gm_c2
         cfg[K.K_DROPOUT] = self._dropout
@@ -162,6 +161,16 @@ class BatchSim:
         self._flags[K.I_NOISE] = self.use_noise
         self._flags[K.I_GM] = self._use_gm
         self._flags[K.I_CTRL] = self.ctrl_kind
+
+    @property
+    def alpha(self) -> float:
+        """Residual scale α of the composition rule (settable: the next step uses it)."""
+        return self._alpha
+
+    @alpha.setter
+    def alpha(self, value: float) -> None:
+        self._alpha = float(value)
+        self._cfg[K.K_ALPHA] = self._alpha
 
     # ------------------------------------------------------------------ reset
     def reset(self, rng: np.random.Generator, envs=None, outputs: StepOutputs | None = None):
@@ -270,7 +279,7 @@ class BatchSim:
         f[K.I_OBSERVE] = outputs is not None
         pick(o.twins, self.B)(
             self._S, act, self._R, self._model, self._bank, self._graph, self._cfg, f, active,
-            o.arrays, o.config,
+            self.t, self.steps, o.arrays, o.ends[0], o.ends[1], o.config,
         )  # fmt: skip
 
     def failures(self) -> np.ndarray:

@@ -36,7 +36,7 @@ LIM_DIST, LIM_PITCH, LIM_SPEED, LIM_RATE, LIM_PENALTY = range(5)
 
 @njit(cache=True, inline="always")
 def env_outputs(b, view, model, bank, graph, gam, reward, terms, extra, ep_cost, ep_energy,
-                failure, terminated, truncated, obs, config, score, observe):  # fmt: skip
+                failure, obs, terminated, truncated, config, score, observe):  # fmt: skip
     """The environment layer's outputs stage of the fused step
     (:func:`uuv_marl.kernel.compile_step`), per environment b after the simulator phases:
     (``score``) rewards, episode sums, failure codes, termination, truncation and the
@@ -157,9 +157,10 @@ class BatchEnv:
         self.obs = alloc((self.B, self.N, OBS_DIM), dtype=np.float32)
         arrays = (
             self.reward, self.terms, self.extra, self.ep_cost, self.ep_energy, self.failure,
-            self.terminated, self.truncated, self.obs,
+            self.obs,
         )  # fmt: skip
-        self._outputs = StepOutputs(_ENV_STEP, arrays, self._config)
+        ends = (self.terminated, self.truncated)
+        self._outputs = StepOutputs(_ENV_STEP, arrays, ends, self._config)
 
     def reset(self, rng: np.random.Generator, envs=None) -> np.ndarray:
         """Reset all environments (or the mask/index ``envs``); returns ``obs`` (B, N, D)."""
