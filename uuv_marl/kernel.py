@@ -214,6 +214,13 @@ class Graph(NamedTuple):
     ell: np.ndarray
 
 
+def plain(group: tuple) -> tuple:
+    """``group`` (one of the NamedTuples above) as the plain tuple the kernel is called
+    with: numba's dispatcher types a plain tuple of arrays in C, a NamedTuple in Python
+    (about 4 µs more per call for the step's groups)."""
+    return tuple(group)
+
+
 #: Indices of the float configuration vector ``cfg``.
 K_DT, K_ALPHA, K_GM_C1, K_GM_C2, K_DROPOUT = range(5)
 N_CFG = 5

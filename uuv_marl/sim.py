@@ -140,15 +140,17 @@ class BatchSim:
         self._dropout = float(d.comm.dropout)
         self._drop = np.zeros((B, N, N) if self._dropout > 0 else (1, 1, 1))
         self._gam = np.zeros((B, N))  # the kernel's γ_j scratch
-        # the fused step's grouped arguments (the arrays are updated in place)
-        self._S = K.State(
+        # the fused step's grouped arguments (the arrays are updated in place), as plain
+        # tuples: numba's dispatcher types those in C, NamedTuples in Python (~4 µs a step)
+        self._S = K.plain(K.State(
             self.eta, self.nu, self.ctrl, self.diag, self.Pplant, self.cur, self.cur_mean,
             self.gm, self.recv, self.gamma_hist, self.ce, self._gam, self.tau_ref, self.tau,
-        )  # fmt: skip
-        self._R = K.Draws(self.noise, self._gm_z, self._drop)
-        self._model = K.Model(self.Pm, self.G, self.sigma, self.tau_max, self.tau_lim)
-        self._bank = K.Bank(self.bank.breaks, self.bank.kinds, self.bank.coef, self.bank.nseg)
-        self._graph = K.Graph(self.A, self.deg, self.ell)
+        ))  # fmt: skip
+        self._R = K.plain(K.Draws(self.noise, self._gm_z, self._drop))
+        self._model = K.plain(K.Model(self.Pm, self.G, self.sigma, self.tau_max, self.tau_lim))
+        b = self.bank
+        self._bank = K.plain(K.Bank(b.breaks, b.kinds, b.coef, b.nseg))
+        self._graph = K.plain(K.Graph(self.A, self.deg, self.ell))
         cfg = np.zeros(K.N_CFG)
         cfg[K.K_DT] = self.dt
         cfg[K.K_ALPHA] = self._alpha
@@ -161,6 +163,7 @@ class BatchSim:
         self._flags[K.I_NOISE] = self.use_noise
         self._flags[K.I_GM] = self._use_gm
         self._flags[K.I_CTRL] = self.ctrl_kind
+        self._flag_sets: dict = {}
 
     @property
     def alpha(self) -> float:
@@ -268,15 +271,19 @@ class BatchSim:
     def _call(self, act, use_act, mode, step: bool, active, outputs) -> None:
         """One fused kernel call: a step (phases 1-3) or a reset's re-measurement (phase 3
         only), then the outputs stage if any (scoring on steps, observing always)."""
-        f = self._flags
-        f[K.I_ACT] = use_act
-        f[K.I_MODE] = mode
-        f[K.I_PROC] = step
-        f[K.I_APPLY] = step
-        f[K.I_CONTROL] = True
+        key = (use_act, mode, step, outputs is not None)
+        f = self._flag_sets.get(key)
+        if f is None:  # one flag vector per kind of call, built once
+            f = self._flags.copy()
+            f[K.I_ACT] = use_act
+            f[K.I_MODE] = mode
+            f[K.I_PROC] = step
+            f[K.I_APPLY] = step
+            f[K.I_CONTROL] = True
+            f[K.I_SCORE] = step and outputs is not None
+            f[K.I_OBSERVE] = outputs is not None
+            self._flag_sets[key] = f
         o = NO_OUTPUTS if outputs is None else outputs
-        f[K.I_SCORE] = step and outputs is not None
-        f[K.I_OBSERVE] = outputs is not None
         pick(o.twins, self.B)(
             self._S, act, self._R, self._model, self._bank, self._graph, self._cfg, f, active,
             self.t, self.steps, o.arrays, o.ends[0], o.ends[1], o.config,
