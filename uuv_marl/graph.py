@@ -102,5 +102,14 @@ class CommGraph:
         return [int(j) for j in np.nonzero(self.A[i])[0]]
 
     def coordination_error(self, gamma: np.ndarray) -> np.ndarray:
-        """γ̃ = D⁻¹ L γ, eq. (37); γ shaped (…, n)."""
-        return np.asarray(gamma) @ self.D_inv_L.T
+        """γ̃ = D⁻¹ L γ, eq. (37); γ shaped (…, n)
+        (:func:`uuv_marl.coordination.coordination_error_i` per row)."""
+        from uuv_marl.coordination import coordination_errors  # numba, only when used
+
+        g = np.asarray(gamma, dtype=np.float64)
+        if g.shape[-1:] != (self.n,):
+            raise GraphError("gamma", f"last axis must have length {self.n}, got shape {g.shape}")
+        flat = np.ascontiguousarray(g.reshape(-1, self.n))
+        out = np.empty_like(flat)
+        coordination_errors(flat, self.A, self.degree, out)
+        return out.reshape(g.shape)
