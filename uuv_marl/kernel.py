@@ -317,8 +317,9 @@ class _NoAliasCompiler(CompilerBase):
     """Standard nopython pipeline with ``noalias`` array arguments.
 
     parallel=True already compiles the prange body this way (numba marks the outlined
-    gufunc's arrays noalias when the body creates no aliases); without it the serial twin
-    is ~1.7x slower per environment.  The kernel never receives overlapping arrays.
+    gufunc's arrays noalias when the body creates no aliases).  Measured gain for the serial
+    twin in round 2 (B = 16, side by side): 1.02-1.04x; an earlier note of ~1.7x did not
+    reproduce.  The kernel never receives overlapping arrays.
     """
 
     def define_pipelines(self):
