@@ -40,6 +40,7 @@ from uuv_marl.scenario import (
     Scenario,
     ScenarioError,
     _scenario_dirs,
+    find_toml,
     load_scenario,
     scenario_from_dict,
     scenario_to_dict,
@@ -263,20 +264,14 @@ def list_distributions() -> list[str]:
 
 
 def _resolve(name_or_path: str | os.PathLike[str]) -> Path:
-    s = os.fspath(name_or_path)
-    if isinstance(name_or_path, os.PathLike) or s.endswith(".toml") or os.sep in s:
-        p = Path(s)
-        if not p.is_file():
-            raise FileNotFoundError(f"distribution file not found: {s}")
-        return p
-    for d in _scenario_dirs():
-        cand = d / f"{s}.toml"
-        if cand.is_file():
-            return cand
-    raise DistributionError(
-        "distribution",
-        f"unknown distribution {s!r}; bundled distributions: {', '.join(list_distributions())}",
-    )
+    p = find_toml(name_or_path, "distribution")
+    if p is None:
+        raise DistributionError(
+            "distribution",
+            f"unknown distribution {os.fspath(name_or_path)!r}; bundled distributions: "
+            f"{', '.join(list_distributions())}",
+        )
+    return p
 
 
 def load_distribution(name_or_path: str | os.PathLike[str]) -> Distribution:

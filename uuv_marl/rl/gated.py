@@ -214,6 +214,7 @@ class GatedPolicy:
         self.model = model
         self.vn = vecnormalize
         self.cfg = cfg
+        self._scale = np.asarray(cfg.axis_scale, dtype=np.float64)
         self.state: FeatureState | None = None
         self._mean = _mean_action_fn(model)
 
@@ -230,8 +231,7 @@ class GatedPolicy:
             a = self._mean(o)
         else:
             a, _ = self.model.predict(o, deterministic=True)
-        scale = np.asarray(self.cfg.axis_scale, dtype=np.float64)
-        return np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0) * g[:, None] * scale
+        return np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0) * g[:, None] * self._scale
 
 
 def _mean_action_fn(model):

@@ -85,8 +85,7 @@ def paper_gains(scenario) -> dict[str, float]:
     }
 
 
-#: optional, not searched: the pitch-attitude guard (uuv_marl.control.guard); absent = off
-GUARD_KEYS = ("pitch_guard_deg", "pitch_guard_width_deg", "pitch_guard_moment")
+#: default ramp width of the pitch-attitude guard (uuv_marl.control.guard), degrees
 GUARD_WIDTH_DEG = 15.0
 
 

@@ -49,6 +49,7 @@ from uuv_marl.scenario.core import Scenario, scenario_from_dict, scenario_to_dic
 from uuv_marl.scenario.io import DISTRIBUTION_MARKER as DISTRIBUTION_MARKER
 from uuv_marl.scenario.io import _scenario_dirs as _scenario_dirs
 from uuv_marl.scenario.io import dump_scenario, is_distribution_file, list_scenarios, load_scenario
+from uuv_marl.scenario.io import find_toml as find_toml
 from uuv_marl.scenario.io import tomllib as tomllib
 from uuv_marl.scenario.schema import _CONTROLLER_SPEC as _CONTROLLER_SPEC
 from uuv_marl.scenario.schema import _DISTURBANCE_SPECS as _DISTURBANCE_SPECS

@@ -45,25 +45,37 @@ def list_scenarios() -> list[str]:
     return sorted(names)
 
 
-def _resolve(name_or_path: str | os.PathLike[str]) -> Path:
+def find_toml(name_or_path: str | os.PathLike[str], what: str) -> Path | None:
+    """The TOML file named by ``name_or_path``: a path (a PathLike, ``*.toml`` or anything
+    with a path separator) must exist, else FileNotFoundError naming ``what`` ("scenario",
+    "distribution"); a bare name is looked up in the bundled directories (None if absent)."""
     s = os.fspath(name_or_path)
-    p = Path(s)
     looks_like_path = (
         isinstance(name_or_path, os.PathLike)
         or s.endswith(".toml")
         or (os.sep in s or (os.altsep is not None and os.altsep in s))
     )
     if looks_like_path:
+        p = Path(s)
         if not p.is_file():
-            raise FileNotFoundError(f"scenario file not found: {s}")
+            raise FileNotFoundError(f"{what} file not found: {s}")
         return p
     for d in _scenario_dirs():
         cand = d / f"{s}.toml"
         if cand.is_file():
             return cand
-    raise ScenarioError(
-        "name", f"unknown scenario {s!r}; bundled scenarios: {', '.join(list_scenarios())}"
-    )
+    return None
+
+
+def _resolve(name_or_path: str | os.PathLike[str]) -> Path:
+    p = find_toml(name_or_path, "scenario")
+    if p is None:
+        raise ScenarioError(
+            "name",
+            f"unknown scenario {os.fspath(name_or_path)!r}; bundled scenarios: "
+            f"{', '.join(list_scenarios())}",
+        )
+    return p
 
 
 def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
