@@ -23,6 +23,22 @@ Axis scale
     80° pitch limit within 2 s on some draws, overriding the law's pitch guard
     (docs/controller.md); at a quarter of it the guard (5000 N·m at 60°) always wins.
 
+State envelope (policy-independent safety layer, :func:`envelope`)
+    A residual component that pushes a vehicle *further out* of the analytic law's usual
+    operating envelope is faded out, whatever the policy outputs:
+
+    - surge: a braking residual (a_x < 0) keeps full authority while u − v_D ≥ −du_start,
+      none below −du_stop (linear in between); accelerating is never limited;
+    - pitch / yaw moment: a component with a_My·q > 0 (a_Mz·r > 0), i.e. one that speeds up
+      the rotation, keeps full authority while |q| ≤ rate_start (|r| ≤ rate_start), none
+      above rate_stop; components that slow the rotation are never limited.
+
+    All from the observation (u − v_D, q, r).  Off when ``du_stop_mps`` / ``rate_stop_radps``
+    is 0 (the default, so agents saved without it behave as before).  Why: the round-2
+    generalist's remaining failures were vehicles braked by the surge residual to u < 0, where
+    the law's yaw loop is unstable, and yaw rates pushed to 2-3× the law's own maximum
+    (|r| ≤ 0.7 rad/s on the suite); see ``agents/generalist/README.md``.
+
 Features (policy input, :func:`features`)
     the 29-d observation without index 28 (t/T: no time-scheduled behaviour), then the
     low-pass filtered errors f_x1, f_y1, f_z1 (``filter_steps`` = n: one first-order
@@ -45,11 +61,13 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
-from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
+from uuv_marl.envs.observation import IX, OBS_CLIP, OBS_DIM, SCALE
 
 __all__ = [
     "GateConfig",
     "gate",
+    "envelope",
+    "applied_residual",
     "features",
     "FeatureState",
     "GatedResidualWrapper",
@@ -76,6 +94,11 @@ class GateConfig:
     # per-axis scale of the applied residual (T_x, M_y, M_z) in [0, 1]: the residual's
     # authority is axis_scale * tau_max (module doc, "Axis scale")
     axis_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    # state envelope (module doc, "State envelope"); 0 = off
+    du_start_mps: float = 0.0  # braking fades out from u - v_D = -du_start ...
+    du_stop_mps: float = 0.0  # ... to u - v_D = -du_stop (m/s)
+    rate_start_radps: float = 0.0  # rotation-increasing moments fade out from |q|, |r| = start
+    rate_stop_radps: float = 0.0  # ... to stop (rad/s)
     kind: str = AGENT_KIND
 
     def __post_init__(self):
@@ -87,6 +110,14 @@ class GateConfig:
             raise ValueError(f"gate power must be >= 2 (at least quadratic), got {self.power!r}")
         if not (np.isfinite(self.filter_steps) and self.filter_steps >= 1.0):
             raise ValueError(f"filter_steps must be >= 1, got {self.filter_steps!r}")
+        for a, b in (("du_start_mps", "du_stop_mps"), ("rate_start_radps", "rate_stop_radps")):
+            lo, hi = getattr(self, a), getattr(self, b)
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo >= 0.0 and hi >= 0.0):
+                raise ValueError(
+                    f"gate {a} and {b} must be finite numbers >= 0, got {lo!r}, {hi!r}"
+                )
+            if hi > 0.0 and not hi > lo:
+                raise ValueError(f"gate {b} must be > {a} (or 0 = off), got {hi!r} <= {lo!r}")
         sc = tuple(float(x) for x in self.axis_scale)
         if len(sc) != 3 or not all(np.isfinite(x) and 0.0 <= x <= 1.0 for x in sc):
             raise ValueError(f"axis_scale must be 3 numbers in [0, 1], got {self.axis_scale!r}")
@@ -117,6 +148,40 @@ def gate(obs: np.ndarray, cfg: GateConfig) -> np.ndarray:
     ang2 = (psi * psi + th * th) / cfg.phi0_rad**2
     rho = np.sqrt(pos2 + ang2)
     return np.minimum(rho, 1.0) ** cfg.power
+
+
+def _fade(x: np.ndarray, start: float, stop: float) -> np.ndarray:
+    """1 for x <= start, 0 for x >= stop, linear in between."""
+    return np.clip((stop - x) / (stop - start), 0.0, 1.0)
+
+
+def envelope(obs: np.ndarray, a: np.ndarray, cfg: GateConfig) -> np.ndarray:
+    """(n, 3) factors in [0, 1] of the state envelope for actions ``a`` (module doc)."""
+    o = np.asarray(obs, dtype=np.float64)
+    h = np.ones((o.shape[0], 3))
+    if cfg.du_stop_mps > 0.0:
+        du = o[:, IX.u_minus_vD] / SCALE.u_minus_vD
+        brake = a[:, 0] < 0.0
+        h[:, 0] = np.where(brake, _fade(-du, cfg.du_start_mps, cfg.du_stop_mps), 1.0)
+    if cfg.rate_stop_radps > 0.0:
+        for k, name in ((1, "q"), (2, "r")):
+            w = o[:, getattr(IX, name)] / getattr(SCALE, name)
+            faster = a[:, k] * w > 0.0
+            h[:, k] = np.where(
+                faster, _fade(np.abs(w), cfg.rate_start_radps, cfg.rate_stop_radps), 1.0
+            )
+    return h
+
+
+def applied_residual(
+    obs: np.ndarray, a: np.ndarray, g: np.ndarray, cfg: GateConfig, scale: np.ndarray
+) -> np.ndarray:
+    """The residual handed to the env: clip(a, ±1) · g · axis_scale · envelope (module doc)."""
+    a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
+    out = a * g[:, None] * scale
+    if cfg.du_stop_mps > 0.0 or cfg.rate_stop_radps > 0.0:
+        out *= envelope(obs, a, cfg)
+    return out
 
 
 def features(obs: np.ndarray, filt: np.ndarray, g: np.ndarray) -> np.ndarray:
@@ -175,16 +240,18 @@ class GatedResidualWrapper(VecEnvWrapper):
         self._scale = np.asarray(cfg.axis_scale, dtype=np.float64)
         self.state = FeatureState(venv.num_envs, cfg)
         self._g = np.zeros(venv.num_envs)
+        self._obs = np.zeros((venv.num_envs, OBS_DIM), dtype=np.float32)
 
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
         self.state.reset()
+        self._obs = obs
         feat, self._g = self.state.transform(obs)
         return feat
 
     def step_async(self, actions: np.ndarray) -> None:
-        a = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 3), -1.0, 1.0)
-        self.venv.step_async(a * self._g[:, None] * self._scale)
+        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 3)
+        self.venv.step_async(applied_residual(self._obs, a, self._g, self.cfg, self._scale))
 
     def step_wait(self):
         obs, rew, dones, infos = self.venv.step_wait()
@@ -199,6 +266,7 @@ class GatedResidualWrapper(VecEnvWrapper):
                 info["terminal_observation"] = t_feat[j]
                 infos[k] = info
             self.state.reset(done)
+        self._obs = obs
         feat, self._g = self.state.transform(obs)
         return feat, rew, dones, infos
 
@@ -231,7 +299,7 @@ class GatedPolicy:
             a = self._mean(o)
         else:
             a, _ = self.model.predict(o, deterministic=True)
-        return np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0) * g[:, None] * self._scale
+        return applied_residual(obs, a, g, self.cfg, self._scale)
 
 
 def _mean_action_fn(model):
