@@ -122,3 +122,41 @@ def test_training_wrapper_and_evaluation_policy_apply_the_same_envelope():
         seen_fade |= bool((np.abs(expect) < 0.999 * g[:, None] * cfg.axis_scale).any())
         w.step_wait()
     assert seen_fade  # the envelope acted on this rollout
+
+
+# ------------------------------------------------------------------ filtered-error gate
+def test_filtered_error_gate_term_opens_on_a_persistent_offset_only():
+    o = np.zeros((1, OBS_DIM), dtype=np.float32)
+    o[0, 4] = o[0, 6] = 1.0  # cos psi_e = cos theta_e = 1
+    o[0, 1] = 0.03  # y1 = 0.3 m
+    plain = GateConfig(e0_m=2.0)
+    cfg = GateConfig(e0_m=2.0, filter_m=0.5)
+    assert gate(o, plain)[0] == pytest.approx((0.3 / 2.0) ** 2)
+    f_new, f_old = np.array([[0.0, 0.003, 0.0]]), np.array([[0.0, 0.03, 0.0]])  # 0.03 m, 0.3 m
+    assert gate(o, cfg, f_old)[0] == pytest.approx((0.3 / 2.0) ** 2 + (0.3 / 0.5) ** 2)
+    assert gate(o, cfg, f_new)[0] == pytest.approx((0.3 / 2.0) ** 2 + (0.03 / 0.5) ** 2)
+    o0 = o.copy()
+    o0[0, 1] = 0.0
+    assert gate(o0, cfg, np.zeros((1, 3)))[0] == 0.0  # the equilibrium stays closed
+    with pytest.raises(ValueError, match="filt"):
+        gate(o, cfg)
+    with pytest.raises(ValueError, match="filter_m"):
+        GateConfig(filter_m=-1.0)
+    assert GateConfig.from_dict({"e0_m": 2.0}).filter_m == 0.0
+
+
+def test_filtered_error_gate_matches_between_training_and_evaluation():
+    cfg = GateConfig(filter_steps=5.0, filter_m=0.5, **ENV)
+    raw = MixedVecEnv(ScenarioListSource(["paper_disturbed_v0"]), [5], seed=4)
+    w = GatedResidualWrapper(raw, cfg)
+    pol = GatedPolicy(_Const([0.3, -0.2, 0.1]), None, cfg)
+    pol.reset(5)
+    feat = w.reset()
+    for _ in range(40):
+        expect = pol(raw.slots[0].obs[0].copy())
+        assert np.allclose(pol.state.f, w.state.f)
+        w.step_async(np.tile([0.3, -0.2, 0.1], (5, 1)).astype(np.float32))
+        assert np.allclose(raw._actions, expect)
+        feat, _, _, _ = w.step_wait()
+    g = gate(raw.slots[0].obs[0], cfg, w.state.f)
+    assert np.allclose(feat[:, -1], g)

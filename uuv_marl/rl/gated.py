@@ -8,9 +8,15 @@ with ``reset(n_rows)``).
 Gate (keeps the analytic law's equilibrium)
     The applied residual is ``g(e) · a`` with ``a`` the policy's action and
 
-        ρ² = (x1² + y1² + z1²) / e0² + (ψ_e² + θ_e²) / φ0²,   g = min(1, ρ)^p,  p ≥ 2,
+        ρ² = (x1² + y1² + z1²) / e0² + (ψ_e² + θ_e²) / φ0² [+ (f_x1² + f_y1² + f_z1²) / f0²],
+        g = min(1, ρ)^p,  p ≥ 2,
 
-    from the vehicle's observed path-frame errors (:func:`gate`).  g vanishes at zero error
+    from the vehicle's observed path-frame errors (:func:`gate`).  The bracketed term is
+    opt-in (``filter_m`` = f0 > 0; default 0 = off): f are the low-pass filtered errors of
+    the features below, so a *persistent* offset (a current, a model mismatch) opens the
+    gate and lets the residual cancel it, while a decaying transient does not keep it
+    open for long.  f is a linear filter of e, so g stays quadratic in (e, f) and the
+    equilibrium e = f = 0 keeps the law's linearisation.  g vanishes at zero error
     at least quadratically, so near the path the residual is O(‖e‖²) while the analytic
     law's restoring term is O(‖e‖): zero error stays an equilibrium with the law's
     linearisation, and the clean steady state is the law's.  Far from the path (ρ ≥ 1)
@@ -47,8 +53,10 @@ Features (policy input, :func:`features`)
     gate value g.  Dimension 28 + 3 + 1 = 32.
 
 Version History
-    v0: initial version.  ``axis_scale`` added in round 2 (default (1, 1, 1): agents
-    saved without it behave as before).
+    v0: initial version.  Added in round 2, each with a default that keeps agents saved
+    without it as they were: ``axis_scale`` (1, 1, 1); the state envelope
+    (``du_*_mps``, ``rate_*_radps``, 0 = off); the filtered-error gate term
+    (``filter_m``, 0 = off).
 """
 
 from __future__ import annotations
@@ -91,6 +99,7 @@ class GateConfig:
     phi0_rad: float = 0.5  # heading / flight-path angle error at which it opens fully
     power: float = 2.0  # g = min(1, ρ)^power, power >= 2 (at least quadratic)
     filter_steps: float = 200.0  # low-pass filter time constant in control steps
+    filter_m: float = 0.0  # f0: filtered error at which the gate opens fully (m); 0 = off
     # per-axis scale of the applied residual (T_x, M_y, M_z) in [0, 1]: the residual's
     # authority is axis_scale * tau_max (module doc, "Axis scale")
     axis_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
@@ -108,6 +117,8 @@ class GateConfig:
                 raise ValueError(f"gate {name} must be a finite number > {lo}, got {v!r}")
         if not (np.isfinite(self.power) and self.power >= 2.0):
             raise ValueError(f"gate power must be >= 2 (at least quadratic), got {self.power!r}")
+        if not (np.isfinite(self.filter_m) and self.filter_m >= 0.0):
+            raise ValueError(f"gate filter_m must be a finite number >= 0, got {self.filter_m!r}")
         if not (np.isfinite(self.filter_steps) and self.filter_steps >= 1.0):
             raise ValueError(f"filter_steps must be >= 1, got {self.filter_steps!r}")
         for a, b in (("du_start_mps", "du_stop_mps"), ("rate_start_radps", "rate_stop_radps")):
@@ -139,10 +150,15 @@ class GateConfig:
         return cls(**d)
 
 
-def gate(obs: np.ndarray, cfg: GateConfig) -> np.ndarray:
-    """g = min(1, ρ)^p per row of the raw (n, 29) observation (module doc)."""
+def gate(obs: np.ndarray, cfg: GateConfig, filt: np.ndarray | None = None) -> np.ndarray:
+    """g = min(1, ρ)^p per row of the raw (n, 29) observation (module doc); ``filt`` (n, 3)
+    are the filtered errors (obs units), used when ``cfg.filter_m`` > 0."""
     o = np.asarray(obs, dtype=np.float64)
     pos2 = np.square(o[:, 0:3] * _POS_SCALE).sum(axis=1) / cfg.e0_m**2
+    if cfg.filter_m > 0.0:
+        if filt is None:
+            raise ValueError("gate: filter_m > 0 needs the filtered errors (filt)")
+        pos2 = pos2 + np.square(np.asarray(filt) * _POS_SCALE).sum(axis=1) / cfg.filter_m**2
     psi = np.arctan2(o[:, 3], o[:, 4])
     th = np.arctan2(o[:, 5], o[:, 6])
     ang2 = (psi * psi + th * th) / cfg.phi0_rad**2
@@ -221,7 +237,7 @@ class FeatureState:
     def transform(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Update with a full (n, 29) observation; returns (features, gate)."""
         f = self.update(obs)
-        g = gate(obs, self.cfg)
+        g = gate(obs, self.cfg, f)
         return features(obs, f, g), g
 
 
@@ -260,7 +276,7 @@ class GatedResidualWrapper(VecEnvWrapper):
             infos = list(infos)
             term = np.stack([infos[k]["terminal_observation"] for k in done])
             f_term = self.state.f[done] + self.state.lam * (term[:, 0:3] - self.state.f[done])
-            t_feat = features(term, f_term, gate(term, self.cfg))
+            t_feat = features(term, f_term, gate(term, self.cfg, f_term))
             for j, k in enumerate(done):
                 info = dict(infos[k])
                 info["terminal_observation"] = t_feat[j]
