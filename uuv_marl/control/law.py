@@ -12,7 +12,7 @@ from __future__ import annotations
 from numba import njit
 
 from uuv_marl.control import layout as L
-from uuv_marl.control.guard import pitch_guard
+from uuv_marl.control.guard import pitch_guard, surge_guard
 from uuv_marl.control.paper import paper_control
 from uuv_marl.control.pid import pid_control
 from uuv_marl.coordination import coordination_error_i
@@ -46,8 +46,8 @@ def gamma_states(C, G, out):
 def vehicle_control(b, i, eta, nu, C, D, Pm, G, bank, ce, sensor, ctrl_kind, dt, tau_ref):
     """Reference controller on vehicle i's measured state (``sensor`` = (noise, sigma,
     use_noise), ``bank`` = the path bank's (breaks, kinds, coef, nseg)); advances
-    ``C[b, i]``, writes ``D[b, i]`` and ``tau_ref[b, i]``.  The pitch guard
-    (:func:`~uuv_marl.control.guard.pitch_guard`) acts on the paper law only."""
+    ``C[b, i]``, writes ``D[b, i]`` and ``tau_ref[b, i]``.  The pitch and surge guards
+    (:mod:`uuv_marl.control.guard`) act on the paper law only."""
     br, kd, cf, ns = bank
     noise, sigma, use_noise = sensor
     mx, my, mz, mth, mps, mu, mv, mw, mq, mr = measure(
@@ -64,6 +64,7 @@ def vehicle_control(b, i, eta, nu, C, D, Pm, G, bank, ce, sensor, ctrl_kind, dt,
             br[i], kd[i], cf[i], ns[i], dt, D[b, i],
         )  # fmt: skip
         My = pitch_guard(My, mth, G[i])
+        Tx = surge_guard(Tx, mu, G[i])
     tr = tau_ref[b, i]
     tr[0] = Tx
     tr[1] = My

@@ -27,7 +27,10 @@ KP_PSI, KI_PSI, KD_PSI, KP_TH, KI_TH, KD_TH, KP_U, KI_U, LOOKAHEAD, KC_PID = ran
 # pitch-attitude guard (uuv_marl.control.guard): angle θ_g (rad, inf = off), ramp width
 # Δθ (rad) and guard moment M_g (N·m)
 PG_TH, PG_W, PG_M = 34, 35, 36
-NG = 37
+# surge guard (uuv_marl.control.guard): floor u_g (m/s, -inf = off), ramp width Δu (m/s)
+# and guard thrust T_g (N)
+SG_U, SG_W, SG_T = 37, 38, 39
+NG = 40
 
 # ---- controller state C (B, N, NC)
 C_TAU, C_S, C_R1F, C_Q1F, C_VDF, C_IPSI, C_ITH, C_IU = range(8)
@@ -117,6 +120,9 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
     G[:, PG_TH] = np.inf  # pitch guard off (uuv_marl.control.guard)
     G[:, PG_W] = 1.0
     G[:, PG_M] = 0.0
+    G[:, SG_U] = -np.inf  # surge guard off (uuv_marl.control.guard)
+    G[:, SG_W] = 1.0
+    G[:, SG_T] = 0.0
     check_los_gains(G)
     return G
 

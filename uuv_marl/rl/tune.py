@@ -87,6 +87,8 @@ def paper_gains(scenario) -> dict[str, float]:
 
 #: default ramp width of the pitch-attitude guard (uuv_marl.control.guard), degrees
 GUARD_WIDTH_DEG = 15.0
+#: default ramp width of the surge guard (uuv_marl.control.guard), m/s
+SURGE_GUARD_WIDTH_MPS = 0.5
 
 
 def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
@@ -94,7 +96,9 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
 
     With ``g["pitch_guard_deg"]`` the pitch guard is switched on at that angle (ramp
     ``pitch_guard_width_deg``, default 15°; moment ``pitch_guard_moment``, default the
-    residual scale τ_max of M_y)."""
+    residual scale τ_max of M_y).  With ``g["surge_guard_mps"]`` the surge guard is on
+    at that floor (ramp ``surge_guard_width_mps``, default 0.5 m/s; thrust
+    ``surge_guard_thrust``, default τ_max of T_x)."""
     from uuv_marl.control import layout as L
     from uuv_marl.residual import TAU_MAX
 
@@ -111,6 +115,19 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
         G[:, L.PG_TH] = math.radians(th)
         G[:, L.PG_W] = math.radians(w)
         G[:, L.PG_M] = m
+    if g.get("surge_guard_mps") is not None:
+        u0 = float(g["surge_guard_mps"])
+        w = float(g.get("surge_guard_width_mps", SURGE_GUARD_WIDTH_MPS))
+        t = float(g.get("surge_guard_thrust", TAU_MAX[0]))
+        if not (np.isfinite(u0) and 0.0 <= u0 <= 10.0):
+            raise ValueError(f"surge_guard_mps must be in [0, 10] m/s, got {u0:g}")
+        if not (w > 0.0 and np.isfinite(w)):
+            raise ValueError(f"surge_guard_width_mps must be a finite number > 0, got {w:g}")
+        if not (t >= 0.0 and np.isfinite(t)):
+            raise ValueError(f"surge_guard_thrust must be a finite number >= 0, got {t:g}")
+        G[:, L.SG_U] = u0
+        G[:, L.SG_W] = w
+        G[:, L.SG_T] = t
     G[:, L.K1] = g["k1"]
     G[:, L.K2] = g["k2"]
     G[:, L.EPS1] = g["eps1"]
