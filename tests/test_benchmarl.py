@@ -159,21 +159,38 @@ def test_cli_writes_result(tmp_path, alg, capsys):
 
 
 @pytest.mark.parametrize(
-    "extra, flag",
+    "extra, flag, rng",
     [
-        (["--frames", "0"], "--frames"),
-        (["--frames", "30"], "--frames"),  # not a multiple of --frames-per-batch 20
-        (["--frames", "40", "--lr", "0"], "--lr"),
-        (["--frames", "40", "--init-std", "-1"], "--init-std"),
-        (["--frames", "40", "--n-envs", "3"], "--frames-per-batch"),
-        (["--frames", "40", "--minibatch-size", "21"], "--minibatch-size"),
-        (["--frames", "40", "--seed", "-1"], "--seed"),
-        (["--frames", "40", "--max-cycles", "0"], "--max-cycles"),
-        (["--frames", "40", "--eval-episodes", "0"], "--eval-episodes"),
-        (["--frames", "40", "--threads", "0"], "--threads"),
+        (["--frames", "0"], "--frames", "an integer >= 1"),
+        (["--frames", "40", "--lr", "0"], "--lr", "a finite number in (0, 1]"),
+        (["--frames", "40", "--init-std", "-1"], "--init-std", "a finite number in (0, 10]"),
+        (["--frames", "40", "--seed", "-1"], "--seed", "an integer >= 0"),
+        (["--frames", "40", "--max-cycles", "0"], "--max-cycles", "an integer >= 1"),
+        (["--frames", "40", "--eval-episodes", "0"], "--eval-episodes", "an integer >= 1"),
+        (["--frames", "40", "--threads", "0"], "--threads", "an integer >= 1"),
     ],
 )
-def test_cli_bad_input_names_flag(tmp_path, capsys, extra, flag):
+def test_cli_bad_flag_value_is_a_usage_error(tmp_path, capsys, extra, flag, rng):
+    """Single-flag ranges: argparse converters from uuv_marl.cli_types (exit status 2)."""
+    argv = ["--algorithm", "mappo", "--out", str(tmp_path), "--frames-per-batch", "20"]
+    argv += ["--minibatch-size", "10"] + extra
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert last.endswith(f"error: argument {flag}: must be {rng}, got '{extra[-1]}'"), last
+
+
+@pytest.mark.parametrize(
+    "extra, flag",
+    [
+        (["--frames", "30"], "--frames"),  # not a multiple of --frames-per-batch 20
+        (["--frames", "40", "--n-envs", "3"], "--frames-per-batch"),
+        (["--frames", "40", "--minibatch-size", "21"], "--minibatch-size"),
+    ],
+)
+def test_cli_bad_combination_names_flag(tmp_path, capsys, extra, flag):
+    """Checks across flags stay in make_experiment; main names the flag (exit status 2)."""
     argv = ["--algorithm", "mappo", "--out", str(tmp_path), "--frames-per-batch", "20"]
     argv += ["--minibatch-size", "10"] + extra
     assert main(argv) == 2

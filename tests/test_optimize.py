@@ -58,6 +58,8 @@ def test_optimize_runs_resumes_and_writes_usable_hyperparams(tmp_path, capsys):
     assert "trial_timesteps" in capsys.readouterr().err
     assert main(["train", "--optimize", "--out", str(tmp_path / "x")]) == 2
     assert "--distribution" in capsys.readouterr().err
-    assert main(["train", "--distribution", "mixed_v1", "--optimize", "--trials", "0",
-                 "--out", str(tmp_path / "y")]) == 2  # fmt: skip
-    assert "--trials" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:  # an argparse usage error (uuv_marl.cli_types)
+        main(["train", "--distribution", "mixed_v1", "--optimize", "--trials", "0",
+              "--out", str(tmp_path / "y")])  # fmt: skip
+    assert e.value.code == 2
+    assert "argument --trials: must be an integer >= 1" in capsys.readouterr().err

@@ -416,7 +416,10 @@ def test_render_command_errors_and_help(capsys):
     assert "--seconds must be in (0, 200]" in capsys.readouterr().err
     assert main(["render", "--out", "x.avi"]) == 2
     assert "--out must end in" in capsys.readouterr().err
-    assert main(["render", "--fps", "0", "--out", "x.gif"]) == 2
+    with pytest.raises(SystemExit) as e:  # an argparse usage error (uuv_marl.cli_types)
+        main(["render", "--fps", "0", "--out", "x.gif"])
+    assert e.value.code == 2
+    assert "argument --fps: must be a finite number in (0, 60]" in capsys.readouterr().err
     assert main(["render", "--agent", "no/such/dir", "--out", "x.gif"]) == 2
     assert "not found" in capsys.readouterr().err
     with pytest.raises(SystemExit) as e:

@@ -174,6 +174,8 @@ def test_save_load_identical_actions(tmp_path):
 
 
 def test_cli_bad_input(capsys):
-    assert main(["train", "--out", "/tmp/x", "--timesteps", "0"]) == 2
-    assert "timesteps" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:  # an argparse usage error (uuv_marl.cli_types)
+        main(["train", "--out", "/tmp/x", "--timesteps", "0"])
+    assert e.value.code == 2
+    assert "argument --timesteps: must be an integer >= 1" in capsys.readouterr().err
     assert main(["tune", "--seed0", "995", "--episodes", "4"]) == 2

@@ -101,7 +101,9 @@ def test_failure_weight_and_pitch_guard_are_recorded_and_checked_on_resume(tmp_p
     assert "failure weight" in capsys.readouterr().err
     assert main([*args, "--failure-weight", "2"]) == 2
     assert "fixed gains" in capsys.readouterr().err
-    for bad, msg in ((["--failure-weight", "-1"], "--failure-weight"),
-                     (["--pitch-guard", "95"], "--pitch-guard")):  # fmt: skip
-        assert main([*args, *bad, "--out", str(tmp_path / "b.json")]) == 2
+    for bad, msg in ((["--failure-weight", "-1"], "--failure-weight: must be a finite number >= 0"),
+                     (["--pitch-guard", "95"], "--pitch-guard: must be a finite number in (0, 90)")):  # fmt: skip
+        with pytest.raises(SystemExit) as e:  # an argparse usage error (uuv_marl.cli_types)
+            main([*args, *bad, "--out", str(tmp_path / "b.json")])
+        assert e.value.code == 2
         assert msg in capsys.readouterr().err

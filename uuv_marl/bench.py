@@ -54,6 +54,7 @@ import time
 import warnings
 from typing import Any
 
+from uuv_marl.cli_types import positive_int
 from uuv_marl.errors import CLIError
 
 SIZES = (1, 64, 1024, 4096)
@@ -684,7 +685,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="OUT", help="write the full report as JSON to OUT")
     p.add_argument("--quick", action="store_true", help="small sizes and short loops")
     p.add_argument(
-        "--repeats", type=int, default=None, metavar="R", help="timed repeats (default 5; 3 quick)"
+        "--repeats",
+        type=positive_int,
+        default=None,
+        metavar="R",
+        help="timed repeats (default 5; 3 quick)",
     )
     p.set_defaults(handler=_run)
     return p

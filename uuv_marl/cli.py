@@ -36,6 +36,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from uuv_marl.cli_types import nonneg_float, positive_float
 from uuv_marl.errors import CLIError, UUVMarlError
 
 __all__ = ["CLIError", "Command", "COMMANDS", "register_command", "build_parser", "main"]
@@ -323,14 +324,14 @@ def add_baseline_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", default=None, help="output directory")
     p.add_argument(
         "--t-ss",
-        type=float,
+        type=nonneg_float,
         default=150.0,
         metavar="S",
         help="start of the steady-state window for the metrics, s (default: 150)",
     )
     p.add_argument(
         "--duration",
-        type=float,
+        type=positive_float,
         default=None,
         metavar="S",
         help="override the scenario duration, s",
@@ -392,8 +393,6 @@ def _run_baseline(args: argparse.Namespace) -> int:
     from .metrics import compute_metrics, write_metrics
     from .scenario import load_scenario
 
-    if args.duration is not None and not args.duration > 0:
-        raise CLIError(f"--duration must be > 0, got {args.duration:g}")
     base = load_scenario(args.scenario)
     if args.duration is not None:
         base = base.replace(**{"sim.duration": float(args.duration)})

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from uuv_marl.cli_types import nonneg_int
 from uuv_marl.scenario import (
     DISTRIBUTION_MARKER,
     PATH_KINDS,
@@ -683,7 +684,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--distribution", default="mixed_v0", metavar="NAME|FILE",
                    help="distribution name or file (default: mixed_v0)")  # fmt: skip
-    p.add_argument("--seed", type=int, required=True, help="draw index, an integer >= 0")
+    p.add_argument("--seed", type=nonneg_int, required=True, help="draw index, an integer >= 0")
     p.add_argument("--n-vehicles", type=int, default=None, metavar="N",
                    help="force the number of vehicles (within the distribution's range)")  # fmt: skip
     p.add_argument("--out", default=None, metavar="FILE", help="output .toml (default: stdout)")

@@ -54,8 +54,6 @@ def _num(
     x = float(v)
     if not math.isfinite(x):
         raise ScenarioError(fld, f"must be finite, got {x}")
-    lo = f"({_fmt(gt)}" if gt is not None else (f"[{_fmt(ge)}" if ge is not None else "(-inf")
-    hi = f"{_fmt(lt)})" if lt is not None else (f"{_fmt(le)}]" if le is not None else "inf)")
     bad = (
         (gt is not None and not x > gt)
         or (ge is not None and not x >= ge)
@@ -63,14 +61,27 @@ def _num(
         or (le is not None and not x <= le)
     )
     if bad:
-        if lt is None and le is None and gt is not None:
-            rng = f"must be > {_fmt(gt)}"
-        elif lt is None and le is None and ge is not None:
-            rng = f"must be >= {_fmt(ge)}"
-        else:
-            rng = f"must be in {lo}, {hi}"
-        raise ScenarioError(fld, f"{rng}, got {_fmt(x)}")
+        raise ScenarioError(
+            fld, f"must be {_range_text(gt=gt, ge=ge, lt=lt, le=le)}, got {_fmt(x)}"
+        )
     return x
+
+
+def _range_text(
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+) -> str:
+    """The allowed range as the error messages word it: ``> 0``, ``>= 0``, ``in (0, 90)``."""
+    if lt is None and le is None and gt is not None:
+        return f"> {_fmt(gt)}"
+    if lt is None and le is None and ge is not None:
+        return f">= {_fmt(ge)}"
+    lo = f"({_fmt(gt)}" if gt is not None else (f"[{_fmt(ge)}" if ge is not None else "(-inf")
+    hi = f"{_fmt(lt)})" if lt is not None else (f"{_fmt(le)}]" if le is not None else "inf)")
+    return f"in {lo}, {hi}"
 
 
 def _opt_num(v: Any, fld: str, **kw: float) -> float | None:

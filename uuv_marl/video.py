@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from uuv_marl.cli_types import float_range, nonneg_float, positive_float
 from uuv_marl.envs.video_writer import MAX_FPS, SUFFIXES, VideoWriter, mp4_available
 
 __all__ = ["VideoWriter", "mp4_available", "render_episode", "add_parser"]
@@ -226,14 +227,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--seconds",
-        type=float,
+        type=positive_float,
         default=60.0,
         metavar="T",
         help="simulated seconds to show, at most the scenario duration (default: 60)",
     )
     p.add_argument(
         "--fps",
-        type=float,
+        type=float_range(gt=0.0, le=MAX_FPS),
         default=20.0,
         metavar="F",
         help=f"frames per simulated second, in (0, {MAX_FPS}]; the video plays in real time "
@@ -255,7 +256,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--trail",
-        type=float,
+        type=nonneg_float,
         default=20.0,
         metavar="S",
         help="trail length, simulated seconds (default: 20)",
@@ -275,14 +276,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.agent is not None and not os.path.exists(args.agent):
         raise CLIError(f"--agent: not found: {args.agent}")
     sc = load_scenario(args.scenario)
-    if not (math.isfinite(args.seconds) and 0 < args.seconds <= sc.duration):
+    if args.seconds > sc.duration:
         raise CLIError(
             f"--seconds must be in (0, {sc.duration:g}] for {sc.name}, got {args.seconds:g}"
         )
-    if not (math.isfinite(args.fps) and 0 < args.fps <= MAX_FPS):
-        raise CLIError(f"--fps must be in (0, {MAX_FPS}], got {args.fps:g}")
-    if not (math.isfinite(args.trail) and args.trail >= 0):
-        raise CLIError(f"--trail must be >= 0 s, got {args.trail:g}")
     rep = render_episode(
         sc,
         args.out,

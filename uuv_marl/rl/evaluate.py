@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from uuv_marl.cli_types import positive_float, positive_int
 from uuv_marl.rl.episodes import (  # noqa: F401  (re-exported)
     METRIC_KEYS,
     SAT_TOL,
@@ -297,7 +298,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                      help="one scenario (default: paper_disturbed_v0)")  # fmt: skip
     src.add_argument("--suite", default=None, metavar="NAME|FILE",
                      help="an evaluation suite, e.g. heldout_v0 (envs/suites/)")  # fmt: skip
-    p.add_argument("--episodes", type=int, default=None,
+    p.add_argument("--episodes", type=positive_int, default=None,
                    help="episodes (default 20; suite: the suite's value, per stochastic "
                    "scenario)")  # fmt: skip
     p.add_argument("--seed0", type=int, default=None,
@@ -307,7 +308,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--tuned", metavar="FILE", default=None,
                    help="tuned gains JSON (default: agents/tuned/<scenario>.json; suite: "
                    "the suite's file)")  # fmt: skip
-    p.add_argument("--duration", type=float, default=None, help="override duration, s")
+    p.add_argument("--duration", type=positive_float, default=None, help="override duration, s")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--no-progress", action="store_true", help="suite: no progress bar")
     p.set_defaults(handler=_run)
@@ -334,10 +335,6 @@ def _load_agents(args) -> dict[str, tuple[Any, dict, str]]:
 def _check_args(args) -> None:
     from uuv_marl.errors import CLIError
 
-    if args.episodes is not None and args.episodes < 1:
-        raise CLIError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.duration is not None and not args.duration > 0:
-        raise CLIError(f"--duration must be > 0, got {args.duration:g}")
     if args.tuned and not os.path.exists(args.tuned):
         raise CLIError(f"--tuned: file not found: {args.tuned}")
 

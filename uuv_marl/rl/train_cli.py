@@ -14,6 +14,7 @@ import shlex
 import sys
 from typing import Any
 
+from uuv_marl.cli_types import nonneg_int, positive_float, positive_int
 from uuv_marl.rl import agent_files as AF
 from uuv_marl.rl.train import load_hyperparams, train
 
@@ -56,11 +57,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--scenario", default="paper_disturbed_v0", metavar="NAME")
     p.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
-    p.add_argument("--timesteps", type=int, default=None, help="total agent steps")
+    p.add_argument("--timesteps", type=positive_int, default=None, help="total agent steps")
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument(
         "--n-envs",
-        type=int,
+        type=positive_int,
         default=None,
         help="batched environments B (with --distribution: slot_repeats, copies of the slot_vehicles list)",
     )
@@ -76,9 +77,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="residual on top of the analytic law with these gains (a `tune` JSON); "
         "copied into OUT/base_gains.json",
     )
-    p.add_argument("--duration", type=float, default=None, help="override scenario duration, s")
-    p.add_argument("--eval-freq", type=int, default=None, help="override eval_freq")
-    p.add_argument("--eval-episodes", type=int, default=None, help="override eval_episodes")
+    p.add_argument(
+        "--duration", type=positive_float, default=None, help="override scenario duration, s"
+    )
+    p.add_argument("--eval-freq", type=nonneg_int, default=None, help="override eval_freq")
+    p.add_argument(
+        "--eval-episodes", type=positive_int, default=None, help="override eval_episodes"
+    )
     p.add_argument(
         "--distribution",
         metavar="NAME",
@@ -111,7 +116,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     o.add_argument("--optimize", action="store_true",
                    help="search hyperparameters instead of training one agent")  # fmt: skip
-    o.add_argument("--trials", type=int, default=8,
+    o.add_argument("--trials", type=positive_int, default=8,
                    help="trials to add to the study (default 8; the same --out resumes)")  # fmt: skip
     g = p.add_argument_group(
         "RLlib backend (--backend rllib; needs pip install 'uuv-marl[rllib]')",
@@ -121,7 +126,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     g.add_argument("--address", metavar="ADDR", default=None,
                    help="join this Ray cluster ('auto' or host:port); default: a local Ray "
                    "on 127.0.0.1, shut down at the end")  # fmt: skip
-    g.add_argument("--num-env-runners", type=int, default=0, metavar="K",
+    g.add_argument("--num-env-runners", type=nonneg_int, default=0, metavar="K",
                    help="remote env runners (0: sample in the driver)")  # fmt: skip
     g.add_argument("--per-agent-policies", action="store_true",
                    help="one policy per vehicle (RLlib multi-agent over the PettingZoo env) "
@@ -133,10 +138,6 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 def _run(args: argparse.Namespace) -> int:
     from uuv_marl.errors import CLIError
 
-    if args.timesteps is not None and args.timesteps < 1:
-        raise CLIError(f"--timesteps must be >= 1, got {args.timesteps}")
-    if args.n_envs is not None and args.n_envs < 1:
-        raise CLIError(f"--n-envs must be >= 1, got {args.n_envs}")
     if args.backend == "rllib":
         if args.distribution or args.scenarios:
             raise CLIError(
@@ -152,8 +153,6 @@ def _run(args: argparse.Namespace) -> int:
         return _run_mixed(args)
     scenario = args.scenario
     if args.duration is not None:
-        if not args.duration > 0:
-            raise CLIError(f"--duration must be > 0, got {args.duration:g}")
         from uuv_marl.scenario import load_scenario
 
         scenario = load_scenario(args.scenario).replace(**{"sim.duration": float(args.duration)})
@@ -245,8 +244,6 @@ def _run_optimize(args: argparse.Namespace) -> int:
 
     if not args.distribution:
         raise CLIError("--optimize needs --distribution NAME")
-    if args.trials < 1:
-        raise CLIError(f"--trials must be >= 1, got {args.trials}")
     sets = _parse_sets(args.set)
     if args.n_envs is not None:
         sets["slot_repeats"] = args.n_envs

@@ -45,6 +45,8 @@ from typing import Any
 
 import numpy as np
 
+from uuv_marl.cli_types import float_range, nonneg_float, positive_float, positive_int
+
 __all__ = [
     "gains_from_json",
     "apply_gains",
@@ -411,11 +413,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                      help="tune on one scenario (default: paper_disturbed_v0)")  # fmt: skip
     src.add_argument("--distribution", default=None, metavar="NAME",
                      help="tune on draws of a scenario distribution (tune seed range)")  # fmt: skip
-    p.add_argument("--budget", type=int, default=32, help="trials to add to the study")
-    p.add_argument("--episodes", type=int, default=4, help="episodes per batch / per draw")
-    p.add_argument("--batches", type=int, default=4,
+    p.add_argument("--budget", type=positive_int, default=32, help="trials to add to the study")
+    p.add_argument("--episodes", type=positive_int, default=4, help="episodes per batch / per draw")
+    p.add_argument("--batches", type=positive_int, default=4,
                    help="--scenario: batches of --episodes (pruning points)")  # fmt: skip
-    p.add_argument("--scenarios", type=int, default=32,
+    p.add_argument("--scenarios", type=positive_int, default=32,
                    help="--distribution: number of draws")  # fmt: skip
     p.add_argument("--scenario-seed0", type=int, default=None,
                    help="--distribution: first draw seed (default: start of the tune range)")  # fmt: skip
@@ -425,14 +427,16 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="Optuna storage: sqlite:///f.db, a .db file, or 'none' for in-memory "
                    "(default: <out without .json>.optuna.db)")  # fmt: skip
     p.add_argument("--study-name", default=None, help="default: the scenario/distribution name")
-    p.add_argument("--failure-weight", type=float, default=0.0, metavar="W",
+    p.add_argument("--failure-weight", type=nonneg_float, default=0.0, metavar="W",
                    help="add W x (failure rate - paper gains' failure rate, if > 0) to each "
                    "unit's cost ratio (default 0: the plain mean cost ratio)")  # fmt: skip
-    p.add_argument("--pitch-guard", type=float, default=None, metavar="DEG",
+    p.add_argument("--pitch-guard", type=float_range(gt=0.0, lt=90.0), default=None, metavar="DEG",
                    help="switch the pitch-attitude guard on at DEG degrees of pitch in every "
                    "trial (uuv_marl.control.guard; not searched; default off)")  # fmt: skip
-    p.add_argument("--timeout", type=float, default=None, help="stop adding trials after S s")
-    p.add_argument("--duration", type=float, default=None, help="override duration, s")
+    p.add_argument(
+        "--timeout", type=positive_float, default=None, help="stop adding trials after S s"
+    )
+    p.add_argument("--duration", type=positive_float, default=None, help="override duration, s")
     p.add_argument("--out", default=None, metavar="FILE",
                    help="output JSON (default agents/tuned/<name>.json)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true")
@@ -454,17 +458,6 @@ def _run(args: argparse.Namespace) -> int:
     from uuv_marl.errors import CLIError
     from uuv_marl.scenario import load_scenario
 
-    for name in ("budget", "episodes", "batches", "scenarios"):
-        if getattr(args, name) < 1:
-            raise CLIError(f"--{name} must be >= 1, got {getattr(args, name)}")
-    if args.duration is not None and not args.duration > 0:
-        raise CLIError(f"--duration must be > 0, got {args.duration:g}")
-    if not (math.isfinite(args.failure_weight) and args.failure_weight >= 0):
-        raise CLIError(
-            f"--failure-weight must be a finite number >= 0, got {args.failure_weight:g}"
-        )
-    if args.pitch_guard is not None and not (0.0 < args.pitch_guard < 90.0):
-        raise CLIError(f"--pitch-guard must be in (0, 90) degrees, got {args.pitch_guard:g}")
     n_ep = args.episodes * (args.batches if args.distribution is None else 1)
     lo, hi = args.seed0, args.seed0 + n_ep
     for a, b in RESERVED:

@@ -9,6 +9,7 @@ import sys
 
 import torch
 
+from uuv_marl.cli_types import float_range, nonneg_int, positive_int
 from uuv_marl.integrations.benchmarl.run import ALGORITHMS, CRITIC_INPUT, run
 
 DESCRIPTION = """\
@@ -46,36 +47,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default="paper_disturbed_v0", help="uuv_marl.list_scenarios()")
     p.add_argument(
         "--frames",
-        type=int,
+        type=positive_int,
         required=True,
         help="env steps to train (each steps all vehicles); a multiple of --frames-per-batch",
     )
-    p.add_argument("--seed", type=int, default=0, help="experiment and evaluation seed (>= 0)")
+    p.add_argument(
+        "--seed", type=nonneg_int, default=0, help="experiment and evaluation seed (>= 0)"
+    )
     p.add_argument("--out", required=True, help="output directory (result.json, BenchMARL logs)")
     p.add_argument(
-        "--frames-per-batch", type=int, default=6000, help="env steps per iteration (6000)"
+        "--frames-per-batch", type=positive_int, default=6000, help="env steps per iteration (6000)"
     )
-    p.add_argument("--n-envs", type=int, default=2, help="training envs (divides the batch; 2)")
-    p.add_argument("--minibatch-size", type=int, default=400, help="PPO minibatch (400)")
-    p.add_argument("--minibatch-iters", type=int, default=10, help="minibatches per batch (10)")
-    p.add_argument("--lr", type=float, default=3e-4, help="Adam learning rate, in (0, 1] (3e-4)")
+    p.add_argument(
+        "--n-envs", type=positive_int, default=2, help="training envs (divides the batch; 2)"
+    )
+    p.add_argument("--minibatch-size", type=positive_int, default=400, help="PPO minibatch (400)")
+    p.add_argument(
+        "--minibatch-iters", type=positive_int, default=10, help="minibatches per batch (10)"
+    )
+    p.add_argument(
+        "--lr",
+        type=float_range(gt=0.0, le=1.0),
+        default=3e-4,
+        help="Adam learning rate, in (0, 1] (3e-4)",
+    )
     p.add_argument(
         "--init-std",
-        type=float,
+        type=float_range(gt=0.0, le=10.0),
         default=round(math.exp(-1.0), 4),
         help="initial exploration std before the tanh, in (0, 10] (exp(-1) = 0.3679)",
     )
-    p.add_argument("--eval-episodes", type=int, default=4, help="evaluation episodes (4)")
+    p.add_argument("--eval-episodes", type=positive_int, default=4, help="evaluation episodes (4)")
     p.add_argument(
         "--max-cycles",
-        type=int,
+        type=positive_int,
         default=None,
         help="truncate every episode (train and eval) after this many steps (default: the "
         "scenario duration)",
     )
     p.add_argument(
         "--threads",
-        type=int,
+        type=positive_int,
         default=1,
         help="torch intra-op threads (1: the per-step policy call is tiny; 2 threads ran it "
         "5x slower on a loaded 2-core machine)",
@@ -88,8 +100,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     dests = {a.dest for a in parser._actions}
     try:
-        if args.threads < 1:
-            raise ValueError(f"threads: must be an integer >= 1, got {args.threads}")
         torch.set_num_threads(args.threads)
         result = run(
             args.algorithm,

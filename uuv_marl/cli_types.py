@@ -1,0 +1,79 @@
+"""argparse ``type=`` converters for numeric command-line flags, shared by every CLI.
+
+A converter turns the flag's text into an ``int`` or ``float`` and checks its range with the
+scenario validators (:mod:`uuv_marl.validators`), so a flag and a scenario field with the same
+range give the same wording.  A bad value is an argparse usage error: exit status 2 and one
+line that names the flag and the allowed range::
+
+    uuv-marl train: error: argument --timesteps: must be an integer >= 1, got '0'
+    uuv-marl tune: error: argument --pitch-guard: must be a finite number in (0, 90), got '95'
+
+Use the ready-made ones (``type=positive_int``) or build one for another range
+(``type=float_range(gt=0.0, lt=90.0)``).  Floats are always finite (``nan``, ``inf`` are
+refused).  Checks that depend on other flags or on the scenario (``render --seconds`` at most
+the scenario duration) stay in the command's handler.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+
+from uuv_marl.errors import ScenarioError
+from uuv_marl.validators import _int, _num, _range_text
+
+__all__ = [
+    "int_range",
+    "float_range",
+    "positive_int",
+    "nonneg_int",
+    "positive_float",
+    "nonneg_float",
+]
+
+
+def int_range(*, ge: int) -> Callable[[str], int]:
+    """A converter for an integer flag ``>= ge``."""
+
+    def convert(text: str) -> int:
+        try:
+            return _int(int(text), "", ge=ge)
+        except (ValueError, ScenarioError):  # not an integer, or out of range
+            raise argparse.ArgumentTypeError(f"must be an integer >= {ge}, got {text!r}") from None
+
+    convert.__name__ = f"int_ge_{ge}"
+    return convert
+
+
+def float_range(
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+) -> Callable[[str], float]:
+    """A converter for a finite number flag with the given bounds (``gt``/``ge`` below,
+    ``lt``/``le`` above; any may be omitted)."""
+    bounds = {k: v for k, v in (("gt", gt), ("ge", ge), ("lt", lt), ("le", le)) if v is not None}
+    allowed = _range_text(**bounds)
+
+    def convert(text: str) -> float:
+        try:
+            return _num(float(text), "", **bounds)
+        except (ValueError, ScenarioError):  # not a number, not finite, or out of range
+            raise argparse.ArgumentTypeError(
+                f"must be a finite number {allowed}, got {text!r}"
+            ) from None
+
+    convert.__name__ = "float_" + "_".join(f"{k}_{v:g}" for k, v in bounds.items())
+    return convert
+
+
+#: An integer >= 1 (counts: timesteps, episodes, trials, environments, threads).
+positive_int = int_range(ge=1)
+#: An integer >= 0 (seeds, optional worker counts).
+nonneg_int = int_range(ge=0)
+#: A finite number > 0 (durations, rates).
+positive_float = float_range(gt=0.0)
+#: A finite number >= 0 (weights, trail lengths).
+nonneg_float = float_range(ge=0.0)
