@@ -198,6 +198,9 @@ def test_bad_distribution_names_the_field(dist):
         (("graph", "kinds"), ["star"], "graph.kinds"),
         (("disturbances", "p_off"), 1.5, "disturbances.p_off"),
         (("paths", "lawnmower", "spacing_m"), [10.0, 80.0], "paths.lawnmower.spacing_m"),
+        (("paths", "helix", "radius_m"), [5.0, 60.0], r"paths.helix.radius_m.*1/max_curvature"),
+        (("paths", "helix", "pitch_m"), [0.0, 200.0], r"paths.helix.pitch_m\[1\].*\[-100, 100\]"),
+        (("paths", "spline", "bend"), [0.0, 1.0], "paths.spline.bend.*unknown key"),
         (("ranges", "bogus"), 1.0, "ranges.bogus.*unknown key"),
     ]
     for path, value, pattern in cases:
@@ -214,3 +217,41 @@ def test_seed_ranges_are_disjoint_and_checked():
         check_seeds([100_000, 900_000], "tune")
     with pytest.raises(ValueError, match="train"):
         check_seeds([100_000], "train")
+
+
+# sha256 of json.dumps(scenario_to_dict(draw), sort_keys=True) over each group's draws, in seed
+# order, as computed before the path families moved into the path-kind registry (every
+# random number is drawn in the same order, so the draws are bit-identical).
+PINNED_DRAWS = {
+    ("mixed_v0", "train"): "418110567e02834980dea3a29eb3a711e101ae5ec4ff6a72feadbb13bafdbed6",
+    ("mixed_v0", "heldout"): "2c9920a186f204f1f1a2c55aa618592d2b005fbb9b0556c68e28f73f96b9ceff",
+    ("mixed_v0", "select_n3"): "4ad72f2ed39bfdf5f517544e38c27b26b19e33acefb3d28bce29f2fb676f32c4",
+    ("mixed_v1", "train"): "d56dbe4c1fcf8b96058c7e08a9847ab5775f7b7895b7ded682784040569e7ec9",
+    ("mixed_v1", "heldout"): "c47f1147bbb64a8429210d1fa22f03ec3f875539cdfdcd641ad67c8f9ac4f121",
+    ("mixed_v1", "select_n3"): "c7cb0533fdd0c4060ff570328da85641ab3dec555083a8df3686255ee3ca462c",
+}
+DRAW_GROUPS = {
+    "train": (range(0, 51), None),
+    "heldout": (range(900_000, 900_024), None),
+    "select_n3": (range(200_000, 200_006), 3),  # forced N
+}
+
+
+@pytest.mark.parametrize("name, group", list(PINNED_DRAWS))
+def test_draws_are_pinned(name, group):
+    import hashlib
+    import json
+
+    from uuv_marl.scenario import scenario_to_dict
+
+    seeds, n = DRAW_GROUPS[group]
+    d = load_distribution(name)
+    h = hashlib.sha256()
+    kinds = set()
+    for s in seeds:
+        sc = d.sample(s, n_vehicles=n)
+        kinds.add(sc.vehicles[0].path.kind)
+        h.update(json.dumps(scenario_to_dict(sc), sort_keys=True).encode())
+    if group == "train":
+        assert kinds == set(PATH_KINDS)  # every family's sampler is exercised
+    assert h.hexdigest() == PINNED_DRAWS[name, group]

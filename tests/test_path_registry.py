@@ -253,3 +253,66 @@ def test_loading_a_scenario_does_not_import_numba():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env
     )
     assert "NUMBA=False" in res.stdout
+
+
+# ---------------------------------------------------------------------------------------
+# The random family of each kind (PathKind.sampler), drawn by the scenario distributions
+# ---------------------------------------------------------------------------------------
+def _inner_intervals(ranges):
+    """For each key, an interval strictly inside its allowed bounds."""
+    return {k: (lo + 0.25 * (hi - lo), lo + 0.5 * (hi - lo)) for k, (lo, hi) in ranges.items()}
+
+
+@pytest.mark.parametrize("name", KINDS)
+def test_sampler_draws_its_kind_from_the_seeded_generator(name):
+    from uuv_marl.paths.sampling import FamilySampler
+
+    s = R.path_kinds()[name].sampler
+    assert isinstance(s, FamilySampler)
+    fam = _inner_intervals(s.ranges)
+    kw = dict(length=300.0, origin=(1.0, 2.0, 30.0), psi=0.3, climb=0.05, climb_range=(-0.05, 0.05))
+    spec = s.draw(np.random.default_rng(7), fam, **kw)
+    assert spec == s.draw(np.random.default_rng(7), fam, **kw)  # a function of the generator
+    assert spec["kind"] == name
+    p = make_path(spec)
+    assert type(p) is R.path_kinds()[name].cls
+    assert p.length >= 300.0 * (1.0 - 1e-6)
+    np.testing.assert_allclose(p.point(0.0), [1.0, 2.0, 30.0], atol=1e-9)
+    copies = s.copies(spec, 3, 10.0, 0.3)
+    assert len(copies) == 3 and all(c["kind"] == name for c in copies)
+    starts = np.array(
+        [make_path(c, f"vehicles[{i}].path").point(0.0) for i, c in enumerate(copies)]
+    )
+    gaps = np.linalg.norm(starts[:, None] - starts[None], axis=-1)[np.triu_indices(3, 1)]
+    assert gaps.min() > 1.0  # one path per vehicle, apart
+
+
+def _segment_sampler():
+    from uuv_marl.paths.sampling import FamilySampler, side_copies
+
+    def draw(rng, fam, *, length, origin, psi, climb, climb_range):
+        a = np.asarray(origin, dtype=float)
+        d = np.array([np.cos(psi), np.sin(psi), climb])
+        return {"kind": "segment_test", "start": a.tolist(), "end": (a + length * d).tolist()}
+
+    return FamilySampler(
+        ranges={}, draw=draw, copies=lambda spec, n, sp, psi: side_copies(spec, n, sp, psi, "start")
+    )
+
+
+def test_distributions_draw_exactly_the_kinds_with_a_sampler(monkeypatch):
+    from uuv_marl.distribution import DistributionError, distribution_from_dict, load_distribution
+
+    with open(load_distribution("mixed_v0").source, "rb") as fh:
+        raw = tomllib.load(fh)
+    raw["paths"]["kinds"] = ["segment_test"]
+    monkeypatch.setattr(R, "_REGISTRY", dict(R._REGISTRY))
+    R.register(_kind())  # no sampler: not a family a distribution may list
+    with pytest.raises(DistributionError, match="unknown kind 'segment_test'; allowed: polynomial"):
+        distribution_from_dict(raw)
+    monkeypatch.setattr(R, "_REGISTRY", dict(R._REGISTRY))
+    R._REGISTRY.pop("segment_test")
+    R.register(_kind(sampler=_segment_sampler()))  # its module's sampler is all it takes
+    sc = distribution_from_dict(raw).sample(3)
+    assert {v.path.kind for v in sc.vehicles} == {"segment_test"}
+    assert "segment_test paths" in sc.description

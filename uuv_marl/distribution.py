@@ -35,9 +35,10 @@ from typing import Any
 import numpy as np
 
 from uuv_marl.cli_types import nonneg_int
+from uuv_marl.paths.registry import path_kinds
+from uuv_marl.paths.sampling import FamilySampler, uniform
 from uuv_marl.scenario import (
     DISTRIBUTION_MARKER,
-    PATH_KINDS,
     Scenario,
     ScenarioError,
     _scenario_dirs,
@@ -197,17 +198,12 @@ _SCALAR_SPEC: dict[str, tuple[float, float]] = {
     "length_factor": (1.0, 10.0),
     "length_margin_m": (0.0, 10_000.0),
 }
-_FAMILY_SPEC: dict[str, dict[str, tuple[float, float]]] = {
-    "polynomial": {"bend": (0.0, 1.0)},
-    "line": {},
-    "helix": {"radius_m": (1.0, 1000.0), "pitch_m": (-100.0, 100.0)},
-    "lawnmower": {
-        "leg_length_m": (10.0, 5000.0),
-        "spacing_m": (2.0, 1000.0),
-        "depth_step_m": (-50.0, 50.0),
-    },
-    "spline": {"segment_m": (5.0, 1000.0), "turn_deg": (0.0, 90.0)},
-}
+
+
+def _samplers() -> dict[str, FamilySampler]:
+    """The path families a distribution may draw: each registered path kind with a sampler
+    (:attr:`uuv_marl.paths.registry.PathKind.sampler`), in registry order."""
+    return {name: k.sampler for name, k in path_kinds().items() if k.sampler is not None}
 
 
 @dataclass(frozen=True)
@@ -316,32 +312,28 @@ def distribution_from_dict(data: Mapping[str, Any], source: str = "") -> Distrib
         k: _number(_get(rd, k, "ranges"), f"ranges.{k}", *b) for k, b in _SCALAR_SPEC.items()
     }
 
+    samplers = _samplers()
     pd = _check_keys(
-        _get(top, "paths", ""), ["kinds", "max_curvature", "climb", *PATH_KINDS], "paths"
+        _get(top, "paths", ""), ["kinds", "max_curvature", "climb", *samplers], "paths"
     )
-    kinds = _kinds(_get(pd, "kinds", "paths"), "paths.kinds", tuple(PATH_KINDS))
+    kinds = _kinds(_get(pd, "kinds", "paths"), "paths.kinds", tuple(samplers))
     max_curv = _number(_get(pd, "max_curvature", "paths"), "paths.max_curvature", 1e-4, 1.0)
     climb = _interval(_get(pd, "climb", "paths"), "paths.climb", -0.5, 0.5)
     families: dict[str, dict[str, tuple[float, float]]] = {}
     for kind in kinds:
-        spec = _FAMILY_SPEC[kind]
-        fd = _check_keys(pd.get(kind, {}), list(spec), f"paths.{kind}")
+        bounds = samplers[kind].ranges
+        fd = _check_keys(pd.get(kind, {}), list(bounds), f"paths.{kind}")
         families[kind] = {
             k: _interval(_get(fd, k, f"paths.{kind}"), f"paths.{kind}.{k}", *b)
-            for k, b in spec.items()
+            for k, b in bounds.items()
         }
-    if "lawnmower" in families and families["lawnmower"]["spacing_m"][0] < 2.0 / max_curv:
-        raise DistributionError(
-            "paths.lawnmower.spacing_m",
-            f"low end must be >= 2/max_curvature = {2.0 / max_curv:g} m (turn radius "
-            f"spacing/2), got {families['lawnmower']['spacing_m'][0]:g}",
-        )
-    if "helix" in families and families["helix"]["radius_m"][0] < 1.0 / max_curv:
-        raise DistributionError(
-            "paths.helix.radius_m",
-            f"low end must be >= 1/max_curvature = {1.0 / max_curv:g} m, "
-            f"got {families['helix']['radius_m'][0]:g}",
-        )
+    for kind in samplers:  # registry order
+        check = samplers[kind].check
+        if kind in families and check is not None:
+            try:
+                check(families[kind], max_curv)
+            except ScenarioError as exc:
+                raise DistributionError(f"paths.{kind}.{exc.field}", exc.detail) from None
 
     gd = _check_keys(_get(top, "graph", ""), ["kinds", "extra_edge_prob"], "graph")
     gkinds = _kinds(_get(gd, "kinds", "graph"), "graph.kinds", GRAPH_KINDS)
@@ -412,10 +404,6 @@ def make_adjacency(kind: str, n: int, rng: np.random.Generator, extra_edge_prob:
     return A
 
 
-def _u(rng: np.random.Generator, r: tuple[float, float]) -> float:
-    return float(rng.uniform(r[0], r[1])) if r[1] > r[0] else float(r[0])
-
-
 def _max_curvature(spec: dict[str, Any]) -> float:
     from uuv_marl.paths import make_path
 
@@ -423,103 +411,6 @@ def _max_curvature(spec: dict[str, Any]) -> float:
     tau = np.linspace(0.0, p.tau_max, 4001)
     c1, c2 = p.curvature(tau)
     return float(max(np.abs(c1).max(), np.abs(c2).max()))
-
-
-def _draw_path(dist: Distribution, rng, kind: str, length: float, origin, psi: float, climb):
-    """One base path spec of family ``kind`` at least ``length`` m long."""
-    fam = dist.families[kind]
-    ox, oy, oz = (float(x) for x in origin)
-    c, s = math.cos(psi), math.sin(psi)
-    if kind == "line":
-        return {
-            "kind": "line",
-            "start": [ox, oy, oz],
-            "direction": [c, s, climb],
-            "length": float(length),
-        }
-    if kind == "polynomial":
-        # p(τ) = origin + τ t̂ + f(τ) n̂ + climb τ ẑ,  f = bend·L·(a2 u² + a3 u³ + a4 u⁴), u = τ/L
-        bend = _u(rng, fam["bend"])
-        a = rng.uniform(-1.0, 1.0, 3)
-        L = float(length)
-        f = [0.0, 0.0, bend * a[0] / L, bend * a[1] / L**2, bend * a[2] / L**3]
-        return {
-            "kind": "polynomial",
-            "tau_max": L,
-            "offset": [ox, oy, oz],
-            "coeffs": [
-                [0.0, c] + [-s * x for x in f[2:]],
-                [0.0, s] + [c * x for x in f[2:]],
-                [0.0, climb, 0.0, 0.0, 0.0],
-            ],
-        }
-    if kind == "helix":
-        R = _u(rng, fam["radius_m"])
-        pitch = _u(rng, fam["pitch_m"])
-        turns = length / (2 * math.pi * math.hypot(R, pitch / (2 * math.pi)))
-        clockwise = bool(rng.random() < 0.5)
-        phase = float(rng.uniform(-math.pi, math.pi))
-        # centre such that the helix starts at origin
-        return {
-            "kind": "helix",
-            "center": [ox - R * math.cos(phase), oy - R * math.sin(phase), oz],
-            "radius": R,
-            "pitch": pitch,
-            "turns": float(turns),
-            "phase": phase,
-            "clockwise": clockwise,
-        }
-    if kind == "lawnmower":
-        leg = _u(rng, fam["leg_length_m"])
-        sp = _u(rng, fam["spacing_m"])
-        n_legs = max(1, int(math.ceil(length / (leg + 0.5 * math.pi * sp))) + 1)
-        return {
-            "kind": "lawnmower",
-            "origin": [ox, oy, oz],
-            "heading": float(psi),
-            "leg_length": leg,
-            "spacing": sp,
-            "n_legs": n_legs,
-            "depth_step": _u(rng, fam["depth_step_m"]),
-        }
-    if kind == "spline":
-        turn = math.radians(_u(rng, fam["turn_deg"]))
-        pts = [np.array([ox, oy, oz])]
-        h = psi
-        total = 0.0
-        while total < length + fam["segment_m"][1] or len(pts) < 4:
-            seg = _u(rng, fam["segment_m"])
-            h += float(rng.uniform(-turn, turn)) if len(pts) > 1 else 0.0
-            step = np.array([math.cos(h), math.sin(h), float(rng.uniform(*dist.climb))]) * seg
-            pts.append(pts[-1] + step)
-            total += seg
-        return {"kind": "spline", "waypoints": [p.tolist() for p in pts], "smoothing": 0.0}
-    raise DistributionError("paths.kinds", f"unknown path kind {kind!r}")  # pragma: no cover
-
-
-def _translated(spec: dict[str, Any], d: np.ndarray) -> dict[str, Any]:
-    out = dict(spec)
-    key = {"line": "start", "polynomial": "offset", "helix": "center", "lawnmower": "origin"}
-    if spec["kind"] in key:
-        k = key[spec["kind"]]
-        out[k] = [float(a + b) for a, b in zip(spec[k], d, strict=True)]
-    else:
-        out["waypoints"] = [
-            [float(a + b) for a, b in zip(p, d, strict=True)] for p in spec["waypoints"]
-        ]
-    return out
-
-
-def _copies(spec: dict[str, Any], n: int, spacing: float, psi: float) -> list[dict[str, Any]]:
-    """n paths: helices interleaved (phases 2πi/n about the same axis), others translated
-    sideways by ``spacing`` (centred)."""
-    if spec["kind"] == "helix":
-        om = -1.0 if spec["clockwise"] else 1.0
-        return [dict(spec, phase=float(spec["phase"] + om * 2 * math.pi * i / n)) for i in range(n)]
-    if spec["kind"] == "lawnmower":
-        spacing = min(spacing, max(4.0, 0.9 * spec["spacing"] / max(n - 1, 1)))
-    side = np.array([-math.sin(psi), math.cos(psi), 0.0])
-    return [_translated(spec, (i - 0.5 * (n - 1)) * spacing * side) for i in range(n)]
 
 
 def _disturbances(dist: Distribution, rng) -> tuple[dict[str, Any], dict[str, float]]:
@@ -579,23 +470,27 @@ def _draw(
     n = int(rng.integers(n_lo, n_hi + 1))
     if n_forced is not None:
         n = n_forced
-    duration = round(_u(rng, R["duration_s"]), 1)
-    v_D = _u(rng, R["v_D"])
+    duration = round(uniform(rng, R["duration_s"]), 1)
+    v_D = uniform(rng, R["v_D"])
     length = dist.scalars["length_factor"] * v_D * duration + dist.scalars["length_margin_m"]
     kind = dist.path_kinds[int(rng.integers(len(dist.path_kinds)))]
     gkind = dist.graph_kinds[int(rng.integers(len(dist.graph_kinds)))]
-    spacing = _u(rng, R["vehicle_spacing_m"])
-    d_max = _u(rng, R["start_offset_m"])
-    h_max = math.radians(_u(rng, R["heading_offset_deg"]))
+    spacing = uniform(rng, R["vehicle_spacing_m"])
+    d_max = uniform(rng, R["start_offset_m"])
+    h_max = math.radians(uniform(rng, R["heading_offset_deg"]))
     origin = (
         float(rng.uniform(-100.0, 100.0)),
         float(rng.uniform(-100.0, 100.0)),
-        _u(rng, R["start_depth_m"]),
+        uniform(rng, R["start_depth_m"]),
     )
     psi = float(rng.uniform(-math.pi, math.pi))
-    climb = _u(rng, dist.climb)
+    climb = uniform(rng, dist.climb)
+    sampler = _samplers()[kind]
+    fam = dist.families[kind]
     for _ in range(_MAX_REDRAWS):
-        spec = _draw_path(dist, rng, kind, length, origin, psi, climb)
+        spec = sampler.draw(
+            rng, fam, length=length, origin=origin, psi=psi, climb=climb, climb_range=dist.climb
+        )
         if _max_curvature(spec) <= dist.max_curvature * (1.0 + 1e-9):
             break
     else:  # pragma: no cover - the bundled ranges redraw a few times at most
@@ -604,9 +499,9 @@ def _draw(
             f"no {kind} path within curvature {dist.max_curvature:g} after {_MAX_REDRAWS} draws "
             f"(seed {seed}); widen the family's ranges",
         )
-    paths = _copies(spec, n, spacing, psi)
+    paths = sampler.copies(spec, n, spacing, psi)
     A = make_adjacency(gkind, n, rng, dist.extra_edge_prob)
-    K = [_u(rng, R["K"]) for _ in range(n)]
+    K = [uniform(rng, R["K"]) for _ in range(n)]
     vehicles = []
     for i, ps in enumerate(paths):
         p = make_path(ps, field=f"vehicles[{i}].path")
@@ -622,7 +517,7 @@ def _draw(
         )
         heading = float(psi_f) + float(rng.uniform(-h_max, h_max))
         heading = (heading + math.pi) % (2 * math.pi) - math.pi
-        u0 = _u(rng, R["initial_speed"])
+        u0 = uniform(rng, R["initial_speed"])
         vehicles.append(
             {
                 "eta0": [*(float(x) for x in p0 + off), 0.0, heading],

@@ -13,8 +13,9 @@ Beyond [0, τ_max] the first/last segment is extrapolated smoothly.
 
 Modules: :mod:`~uuv_marl.paths.layout` (segment kinds), :mod:`~uuv_marl.paths.kernels`
 (compiled), :mod:`~uuv_marl.paths.base` (:class:`Path`, :class:`PathBank`),
-:mod:`uuv_marl.paths.kinds` (one module per path kind) and :mod:`~uuv_marl.paths.registry`
-(:func:`make_path`).  Every name is re-exported here, imported on first use (so the
+:mod:`uuv_marl.paths.kinds` (one module per path kind), :mod:`~uuv_marl.paths.sampling`
+(the random family of a kind, for scenario distributions) and
+:mod:`~uuv_marl.paths.registry` (:func:`make_path`).  Every name is re-exported here, imported on first use (so the
 package imports without numba or scipy).
 """
 

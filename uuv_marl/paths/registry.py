@@ -1,14 +1,14 @@
-"""The path-kind registry: per kind, its scenario-file spec, the class that builds it and its
-docs, in one :class:`PathKind` that the kind's own module registers.
+"""The path-kind registry: per kind, its scenario-file spec, the class that builds it, its
+docs and its random family for scenario distributions, in one :class:`PathKind` that the
+kind's own module registers.
 
 A path kind is one module in :mod:`uuv_marl.paths.kinds` that defines a :class:`Path`
 subclass and calls :func:`register` with its :class:`PathKind`.  Every consumer reads this
 registry: the scenario parser (:mod:`uuv_marl.scenario`, ``PATH_KINDS``), :func:`make_path`,
 the scenario-file reference of the docs (``docs/_ext/uuv_docs.py``) and the scenario
-distribution's list of allowed path families.  The kind modules are found on first use
-(:func:`path_kinds`), so adding a kind means adding its module and nothing else (to be
-drawn by a scenario distribution it also needs a family sampler in
-:mod:`uuv_marl.distribution`).
+distributions (:mod:`uuv_marl.distribution`, which draw the kinds that have a ``sampler``).
+The kind modules are found on first use (:func:`path_kinds`), so adding a kind means adding
+its module and nothing else.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from typing import Any
 
 from uuv_marl.errors import PathSpecError, ScenarioError
 from uuv_marl.paths.base import Path
+from uuv_marl.paths.sampling import FamilySampler
 from uuv_marl.validators import _REQUIRED, _check_keys, _join, _str, _table
 
 __all__ = ["PathKind", "register", "path_kinds", "parse_path_spec", "make_path"]
@@ -41,7 +42,9 @@ class PathKind:
     ``doc`` is the one-line description of the scenario-file reference, ``example`` a minimal
     table (the required keys) that builds a valid path.  ``order`` is the kind's position
     in ``PATH_KINDS`` (docs, error messages, the kinds a distribution file may list): a new
-    kind takes the next free number.
+    kind takes the next free number.  ``sampler`` (:class:`~uuv_marl.paths.sampling.FamilySampler`)
+    draws random paths of the kind for a scenario distribution; a kind without one cannot be
+    listed in a distribution file.
     """
 
     name: str
@@ -50,6 +53,7 @@ class PathKind:
     doc: str
     example: Mapping[str, Any]
     order: int
+    sampler: FamilySampler | None = None
 
     @property
     def required(self) -> tuple[str, ...]:

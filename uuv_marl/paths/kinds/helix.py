@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from uuv_marl.errors import ScenarioError
 from uuv_marl.paths.base import Path, _arc_coef
 from uuv_marl.paths.layout import KIND_ARC
 from uuv_marl.paths.registry import PathKind, register
+from uuv_marl.paths.sampling import FamilySampler, uniform
 from uuv_marl.validators import _REQUIRED, _bool, _num, _pos, _vec3
 
 
@@ -28,6 +32,41 @@ class HelixPath(Path):
         super().__init__([0.0, 2 * np.pi * turns], [KIND_ARC], c[None], spec)
 
 
+def _draw(rng, fam, *, length, origin, psi, climb, climb_range):
+    """Radius and pitch from ``fam``, enough turns for ``length``, a random sense and phase;
+    the centre puts the start at ``origin``."""
+    ox, oy, oz = (float(x) for x in origin)
+    R = uniform(rng, fam["radius_m"])
+    pitch = uniform(rng, fam["pitch_m"])
+    turns = length / (2 * math.pi * math.hypot(R, pitch / (2 * math.pi)))
+    clockwise = bool(rng.random() < 0.5)
+    phase = float(rng.uniform(-math.pi, math.pi))
+    return {
+        "kind": "helix",
+        "center": [ox - R * math.cos(phase), oy - R * math.sin(phase), oz],
+        "radius": R,
+        "pitch": pitch,
+        "turns": float(turns),
+        "phase": phase,
+        "clockwise": clockwise,
+    }
+
+
+def _copies(spec, n, spacing, psi):
+    """Interleaved helices: one axis, phases 2πi/n apart (``spacing`` is not used)."""
+    om = -1.0 if spec["clockwise"] else 1.0
+    return [dict(spec, phase=float(spec["phase"] + om * 2 * math.pi * i / n)) for i in range(n)]
+
+
+def _check(fam, max_curvature):
+    if fam["radius_m"][0] < 1.0 / max_curvature:
+        raise ScenarioError(
+            "radius_m",
+            f"low end must be >= 1/max_curvature = {1.0 / max_curvature:g} m, "
+            f"got {fam['radius_m'][0]:g}",
+        )
+
+
 KIND = register(
     PathKind(
         name="helix",
@@ -43,5 +82,11 @@ KIND = register(
         doc="circle of `radius` about `center` (+z = down), descending `pitch` m per turn",
         example={"center": [0.0, 0.0, 10.0], "radius": 40.0, "pitch": 5.0, "turns": 2.0},
         order=2,
+        sampler=FamilySampler(
+            ranges={"radius_m": (1.0, 1000.0), "pitch_m": (-100.0, 100.0)},
+            draw=_draw,
+            copies=_copies,
+            check=_check,
+        ),
     )
 )

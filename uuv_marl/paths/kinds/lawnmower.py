@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from uuv_marl.errors import ScenarioError
 from uuv_marl.paths.base import Path, _arc_coef
 from uuv_marl.paths.layout import KIND_ARC, KIND_POLY
 from uuv_marl.paths.registry import PathKind, register
+from uuv_marl.paths.sampling import FamilySampler, side_copies, uniform
 from uuv_marl.validators import _REQUIRED, _int, _num, _pos, _vec3
 
 
@@ -55,6 +59,38 @@ class LawnmowerPath(Path):
         super().__init__(breaks, kinds, np.array(coefs), spec)
 
 
+def _draw(rng, fam, *, length, origin, psi, climb, climb_range):
+    """Leg length, spacing and depth step from ``fam``; enough legs for ``length``."""
+    ox, oy, oz = (float(x) for x in origin)
+    leg = uniform(rng, fam["leg_length_m"])
+    sp = uniform(rng, fam["spacing_m"])
+    n_legs = max(1, int(math.ceil(length / (leg + 0.5 * math.pi * sp))) + 1)
+    return {
+        "kind": "lawnmower",
+        "origin": [ox, oy, oz],
+        "heading": float(psi),
+        "leg_length": leg,
+        "spacing": sp,
+        "n_legs": n_legs,
+        "depth_step": uniform(rng, fam["depth_step_m"]),
+    }
+
+
+def _copies(spec, n, spacing, psi):
+    """Side by side, at most 0.9 of the turn diameter across in all (at least 4 m apart)."""
+    spacing = min(spacing, max(4.0, 0.9 * spec["spacing"] / max(n - 1, 1)))
+    return side_copies(spec, n, spacing, psi, "origin")
+
+
+def _check(fam, max_curvature):
+    if fam["spacing_m"][0] < 2.0 / max_curvature:
+        raise ScenarioError(
+            "spacing_m",
+            f"low end must be >= 2/max_curvature = {2.0 / max_curvature:g} m (turn radius "
+            f"spacing/2), got {fam['spacing_m'][0]:g}",
+        )
+
+
 KIND = register(
     PathKind(
         name="lawnmower",
@@ -70,5 +106,15 @@ KIND = register(
         doc="`n_legs` parallel legs of `leg_length`, `spacing` apart, from `origin`",
         example={"origin": [0.0, 0.0, 10.0], "leg_length": 150.0, "spacing": 40.0, "n_legs": 3},
         order=3,
+        sampler=FamilySampler(
+            ranges={
+                "leg_length_m": (10.0, 5000.0),
+                "spacing_m": (2.0, 1000.0),
+                "depth_step_m": (-50.0, 50.0),
+            },
+            draw=_draw,
+            copies=_copies,
+            check=_check,
+        ),
     )
 )

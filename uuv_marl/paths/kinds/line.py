@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from uuv_marl.errors import PathSpecError
 from uuv_marl.paths.base import Path
 from uuv_marl.paths.layout import KIND_POLY
 from uuv_marl.paths.registry import PathKind, register
+from uuv_marl.paths.sampling import FamilySampler, side_copies
 from uuv_marl.validators import _REQUIRED, _nonzero_vec3, _pos, _vec3
 
 
@@ -30,6 +33,21 @@ class LinePath(Path):
         super().__init__([0.0, float(length)], [KIND_POLY], c, spec)
 
 
+def _draw(rng, fam, *, length, origin, psi, climb, climb_range):
+    """The line of the draw's heading and climb slope (no random numbers of its own)."""
+    ox, oy, oz = (float(x) for x in origin)
+    return {
+        "kind": "line",
+        "start": [ox, oy, oz],
+        "direction": [math.cos(psi), math.sin(psi), climb],
+        "length": float(length),
+    }
+
+
+def _copies(spec, n, spacing, psi):
+    return side_copies(spec, n, spacing, psi, "start")
+
+
 KIND = register(
     PathKind(
         name="line",
@@ -42,5 +60,6 @@ KIND = register(
         doc="p(τ) = start + τ·direction/|direction| for τ in [0, length]",
         example={"start": [0.0, 0.0, 10.0], "direction": [1.0, 0.0, 0.0], "length": 200.0},
         order=1,
+        sampler=FamilySampler(ranges={}, draw=_draw, copies=_copies),
     )
 )

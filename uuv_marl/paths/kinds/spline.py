@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from uuv_marl.errors import PathSpecError
 from uuv_marl.paths.base import Path
 from uuv_marl.paths.layout import KIND_POLY
 from uuv_marl.paths.registry import PathKind, register
+from uuv_marl.paths.sampling import FamilySampler, side_copies, uniform
 from uuv_marl.validators import _REQUIRED, _nonneg, _waypoints
 
 
@@ -51,6 +54,29 @@ class SplinePath(Path):
         super().__init__(breaks, [KIND_POLY] * len(keep), coefs, spec)
 
 
+def _draw(rng, fam, *, length, origin, psi, climb, climb_range):
+    """A random walk of waypoints from ``origin``: segment lengths from ``fam["segment_m"]``,
+    heading changes uniform in ±``fam["turn_deg"]`` (not before the first segment) and a
+    climb slope per segment from ``climb_range``; at least 4 waypoints and ``length`` plus
+    one longest segment of waypoint chord."""
+    ox, oy, oz = (float(x) for x in origin)
+    turn = math.radians(uniform(rng, fam["turn_deg"]))
+    pts = [np.array([ox, oy, oz])]
+    h = psi
+    total = 0.0
+    while total < length + fam["segment_m"][1] or len(pts) < 4:
+        seg = uniform(rng, fam["segment_m"])
+        h += float(rng.uniform(-turn, turn)) if len(pts) > 1 else 0.0
+        step = np.array([math.cos(h), math.sin(h), float(rng.uniform(*climb_range))]) * seg
+        pts.append(pts[-1] + step)
+        total += seg
+    return {"kind": "spline", "waypoints": [p.tolist() for p in pts], "smoothing": 0.0}
+
+
+def _copies(spec, n, spacing, psi):
+    return side_copies(spec, n, spacing, psi, "waypoints")
+
+
 KIND = register(
     PathKind(
         name="spline",
@@ -69,5 +95,10 @@ KIND = register(
             ]
         },
         order=4,
+        sampler=FamilySampler(
+            ranges={"segment_m": (5.0, 1000.0), "turn_deg": (0.0, 90.0)},
+            draw=_draw,
+            copies=_copies,
+        ),
     )
 )
