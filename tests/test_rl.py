@@ -118,6 +118,10 @@ def test_train_evaluate_cli_smoke(tmp_path, monkeypatch):
         assert k in cfg
     assert cfg["hyperparams"]["learning_rate"] == "lin_3e-4"
     assert cfg["eval"]["analytic_cost"] > 0
+    hist = cfg["eval"]["history"]
+    best = min(hist, key=lambda h: h["mean_cost"])  # the first of equal costs, as kept
+    assert cfg["eval"]["best_cost"] == best["mean_cost"]
+    assert cfg["eval"]["best_timesteps"] == best["timesteps"]
 
     tuned = tmp_path / "tuned.json"
     assert main(["tune", "--scenario", "paper_disturbed_v0", "--budget", "2", "--episodes", "1"]

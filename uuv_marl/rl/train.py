@@ -139,6 +139,8 @@ def _jsonable(v):
 def _callbacks():
     from stable_baselines3.common.callbacks import BaseCallback
 
+    from uuv_marl.rl.model_selection import model_selection_callback
+
     class EpisodeTermsCallback(BaseCallback):
         """Log the mean per-vehicle episode cost terms (``rollout/cost_<term>``)."""
 
@@ -172,28 +174,23 @@ def _callbacks():
                 self.logger.record(key, float(np.mean(vals)))
             self._acc = {}
 
-    class CostEvalCallback(BaseCallback):
-        """Held-out evaluation by episode cost; keeps the best model (SB3 EvalCallback's role).
+    class CostEvalCallback(model_selection_callback()):
+        """Held-out evaluation by episode cost; keeps the best model (lowest mean cost).
 
         Runs :func:`uuv_marl.rl.evaluate.run_episodes` (one batched episode per held-out
-        seed) with the training VecNormalize statistics in eval mode.
+        seed) with the training VecNormalize statistics in eval mode; the schedule, history
+        and best-model files are :mod:`uuv_marl.rl.model_selection`'s.
         """
 
         def __init__(self, scenario, seeds, eval_freq, out, mode, alpha, gains=None, verbose=1):
-            super().__init__(verbose)
+            super().__init__(eval_freq, out, verbose)
             self.gains = gains
             self.base = None
             self.scenario = scenario
             self.seeds = list(seeds)
-            self.eval_freq = int(eval_freq)
-            self.out = out
             self.mode = mode
             self.alpha = alpha
-            self.best_cost = np.inf
-            self.best_step = None
             self.analytic = None
-            self.history: list[dict] = []
-            self._last = -np.inf
 
         def _on_training_start(self) -> None:
             from uuv_marl.rl.evaluate import run_episodes
@@ -209,7 +206,7 @@ def _callbacks():
                         f"{self.analytic['failure_rate']:.2f})",
                         file=sys.stderr,
                     )
-            self._last = self.num_timesteps
+            super()._on_training_start()
 
         def evaluate(self) -> dict:
             from uuv_marl.rl.evaluate import run_episodes
@@ -250,15 +247,8 @@ def _callbacks():
             if self.base is not None:
                 rec["base_law_cost"] = self.base["mean_cost"]
                 L.record("eval/base_law_cost", self.base["mean_cost"])
-            if hasattr(model.policy, "log_std"):
-                L.record("train/log_std_mean", float(model.policy.log_std.detach().mean()))
-            new_best = m["mean_cost"] < self.best_cost
-            if new_best:
-                self.best_cost = m["mean_cost"]
-                self.best_step = int(self.num_timesteps)
-                model.save(os.path.join(self.out, AF.BEST_MODEL))
-                if vn is not None:
-                    vn.save(os.path.join(self.out, AF.BEST_VECNORMALIZE))
+            self.record_log_std()
+            new_best = self.keep_if_best(m["mean_cost"])
             with open(os.path.join(self.out, AF.EVALUATIONS), "w") as f:
                 json.dump({"analytic": _summary(a), "history": self.history}, f, indent=1)
             if self.verbose:
@@ -269,16 +259,6 @@ def _callbacks():
                     file=sys.stderr,
                 )
             return m
-
-        def _on_step(self) -> bool:
-            if self.eval_freq > 0 and self.num_timesteps - self._last >= self.eval_freq:
-                self._last = self.num_timesteps
-                self.evaluate()
-            return True
-
-        def _on_training_end(self) -> None:
-            if not self.history or self.history[-1]["timesteps"] != self.num_timesteps:
-                self.evaluate()
 
     return EpisodeTermsCallback, CostEvalCallback
 
@@ -457,7 +437,7 @@ def train(
             "seeds": list(eval_seeds),
             "analytic_cost": ev.analytic["mean_cost"] if ev.analytic else None,
             "base_law_cost": ev.base["mean_cost"] if ev.base else None,
-            "best_cost": float(ev.best_cost),
+            "best_cost": float(ev.best_score),
             "best_timesteps": ev.best_step,
             "history": ev.history,
         },

@@ -60,15 +60,16 @@ def _selection_set(distribution, scenarios, n_select: int, seed_ranges):
 def _callbacks():
     from stable_baselines3.common.callbacks import BaseCallback
 
-    class SelectCallback(BaseCallback):
-        """Model selection on the selection scenarios (module doc)."""
+    from uuv_marl.rl.model_selection import model_selection_callback
+
+    class SelectCallback(model_selection_callback()):
+        """Model selection on the selection scenarios (module doc); the schedule, history and
+        best-model files are :mod:`uuv_marl.rl.model_selection`'s."""
 
         def __init__(self, sel, episode_seeds, eval_freq, out, gate_cfg, base_gains, alpha, cfg):
-            super().__init__(1)
+            super().__init__(eval_freq, out, 1)
             self.sel = sel
             self.seeds = list(episode_seeds)
-            self.eval_freq = int(eval_freq)
-            self.out = out
             self.gate_cfg = gate_cfg
             self.base_gains = base_gains
             self.alpha = alpha
@@ -76,10 +77,6 @@ def _callbacks():
             self.gains = []
             self.base: list[dict] = []
             self.analytic: list[dict] = []
-            self.best = np.inf
-            self.best_step = None
-            self.history: list[dict] = []
-            self._last = -np.inf
 
         def _g(self, sc):
             if self.base_gains is None:
@@ -106,7 +103,7 @@ def _callbacks():
                     f"({time.time() - t0:.0f} s)",
                     file=sys.stderr,
                 )
-            self._last = self.num_timesteps
+            super()._on_training_start()
 
         def evaluate(self) -> dict:
             from uuv_marl.rl.evaluate import run_episodes
@@ -168,15 +165,9 @@ def _callbacks():
             L.record("select/cost_vs_analytic", vs_ana)
             L.record("select/worst_cost_vs_base", worst)
             L.record("select/max_failure_rate_excess", fexc)
-            if hasattr(self.model.policy, "log_std"):
-                L.record("train/log_std_mean", float(self.model.policy.log_std.detach().mean()))
-            new_best = vs_base < self.best
+            self.record_log_std()
+            new_best = self.keep_if_best(vs_base)
             if new_best:
-                self.best = vs_base
-                self.best_step = int(self.num_timesteps)
-                self.model.save(os.path.join(self.out, AF.BEST_MODEL))
-                if vn is not None:
-                    vn.save(os.path.join(self.out, AF.BEST_VECNORMALIZE))
                 self.cfg["eval"]["best_cost_vs_base"] = vs_base
                 self.cfg["eval"]["best_timesteps"] = self.best_step
             self.cfg["eval"]["history"] = [
@@ -193,16 +184,6 @@ def _callbacks():
                 flush=True,
             )
             return rec
-
-        def _on_step(self) -> bool:
-            if self.eval_freq > 0 and self.num_timesteps - self._last >= self.eval_freq:
-                self._last = self.num_timesteps
-                self.evaluate()
-            return True
-
-        def _on_training_end(self) -> None:
-            if not self.history or self.history[-1]["timesteps"] != self.num_timesteps:
-                self.evaluate()
 
     class WallClockStop(BaseCallback):
         """Stop training after ``max_wall_s`` seconds of wall time (0 = no limit)."""
