@@ -371,3 +371,27 @@ def test_max_cycles_pettingzoo_convention():
     for bad in (0, -1, 2.5, True):
         with pytest.raises(ValueError, match="max_cycles"):
             uuv_marl.parallel_env(max_cycles=bad)
+
+
+@pytest.mark.parametrize("B", [1, 128])  # many obs buffers per block; one per block
+def test_batch_obs_is_fresh_every_step_and_never_overwritten(B):
+    from uuv_marl.envs.batch import BatchEnv
+
+    env = BatchEnv("paper_disturbed_v0", B, mode="residual")
+    rng = np.random.default_rng(3)
+    n = 2 * env._n_slots + 5  # crosses block boundaries
+    kept = [env.reset(rng)]
+    copies = [kept[0].copy()]
+    for k in range(n):
+        a = np.random.default_rng(k).uniform(-1, 1, (B, env.N, 3))
+        obs = env.step(rng, a)[0]
+        assert obs is env.obs and obs.shape == (B, env.N, env.obs_dim) and obs.flags.c_contiguous
+        assert not np.shares_memory(obs, kept[-1])
+        if k % 7 == 3:  # a partial reset rewrites rows of the current buffer only
+            env.reset(rng, [0])
+            assert env.obs is obs
+        kept.append(obs)
+        copies.append(obs.copy())
+    for o, c in zip(kept, copies, strict=True):
+        np.testing.assert_array_equal(o, c)
+    assert env._n_slots == (1 if B == 128 else 65536 // (env.N * env.obs_dim * 4))

@@ -164,6 +164,8 @@ class BatchSim:
         self._flags[K.I_GM] = self._use_gm
         self._flags[K.I_CTRL] = self.ctrl_kind
         self._flag_sets: dict = {}
+        # the outputs stage of the last call and its kernel arguments (see _call)
+        self._bound: tuple = (self, None)
 
     @property
     def alpha(self) -> float:
@@ -270,7 +272,12 @@ class BatchSim:
 
     def _call(self, act, use_act, mode, step: bool, active, outputs) -> None:
         """One fused kernel call: a step (phases 1-3) or a reset's re-measurement (phase 3
-        only), then the outputs stage if any (scoring on steps, observing always)."""
+        only), then the outputs stage if any (scoring on steps, observing always).
+
+        Per call only the action, the flag vector and the active mask vary: the twin and
+        the outputs' argument groups are unpacked once per ``outputs`` object (the
+        environment layer passes the same one until it allocates new buffers), the flag
+        vectors once per kind of call."""
         key = (use_act, mode, step, outputs is not None)
         f = self._flag_sets.get(key)
         if f is None:  # one flag vector per kind of call, built once
@@ -283,10 +290,15 @@ class BatchSim:
             f[K.I_SCORE] = step and outputs is not None
             f[K.I_OBSERVE] = outputs is not None
             self._flag_sets[key] = f
-        o = NO_OUTPUTS if outputs is None else outputs
-        pick(o.twins, self.B)(
+        bound = self._bound
+        if bound[0] is not outputs:
+            o = NO_OUTPUTS if outputs is None else outputs
+            bound = (outputs, pick(o.twins, self.B), o.arrays, o.ends[0], o.ends[1], o.config)
+            self._bound = bound  # (holds ``outputs``: its identity stays unique)
+        _, fn, arrays, end0, end1, config = bound
+        fn(
             self._S, act, self._R, self._model, self._bank, self._graph, self._cfg, f, active,
-            self.t, self.steps, o.arrays, o.ends[0], o.ends[1], o.config,
+            self.t, self.steps, arrays, end0, end1, config,
         )  # fmt: skip
 
     def failures(self) -> np.ndarray:

@@ -33,6 +33,10 @@ __all__ = ["BatchEnv", "FAILURES", "OBS_DIM", "TERM_NAMES", "EXTRA_NAMES", "REWA
 #: Indices of the episode-limit vector of the outputs configuration.
 LIM_DIST, LIM_PITCH, LIM_SPEED, LIM_RATE, LIM_PENALTY = range(5)
 
+#: Size of one block of observation buffers (bytes; at least one buffer per block): each
+#: step's fresh ``obs`` is the next slot of a block, so small batches allocate rarely.
+OBS_BLOCK_BYTES = 1 << 16
+
 
 @njit(cache=True, inline="always")
 def env_outputs(b, view, model, bank, graph, gam, reward, terms, extra, ep_cost, ep_energy,
@@ -42,12 +46,13 @@ def env_outputs(b, view, model, bank, graph, gam, reward, terms, extra, ep_cost,
     (``score``) rewards, episode sums, failure codes, termination, truncation and the
     failure penalty; (``observe``) observations.  Outputs: reward (B, N), terms
     (B, N, N_TERMS), extra (B, N, 5), ep_cost (B, N, N_TERMS) += −terms, ep_energy (B, N)
-    += energy_J, failure (B, N) int64, terminated / truncated (B,) bool, obs (B, N, OBS_DIM).
-    ``config`` = (w, 1/τ_max, path τ_max (N,), limits (LIM_*), n_steps)."""
+    += energy_J, failure (B, N) int64, terminated / truncated (B,) bool, obs a block
+    (slots, B, N, OBS_DIM) of which slot ``slot[0]`` is written.
+    ``config`` = (w, 1/τ_max, path τ_max (N,), limits (LIM_*), n_steps, slot (1,) int64)."""
     eta, nu, C, D, ce, recv, act, tau_ref, tau_out, steps, noise, use_recv, use_noise, dt = view
     Pm, G, sigma, tau_max, tau_lim = model
     A, deg, ell = graph
-    w, inv_tau_max, path_tau_max, lim, n_steps = config
+    w, inv_tau_max, path_tau_max, lim, n_steps, slot = config
     N = eta.shape[1]
     g = gam[b]
     gamma_states(C[b], G, g)  # γ after this step's control
@@ -77,10 +82,11 @@ def env_outputs(b, view, model, bank, graph, gam, reward, terms, extra, ep_cost,
                 reward[b, i] -= pen
     if observe:
         tfrac = steps[b] / n_steps
+        out = obs[slot[0]]
         for i in range(N):
             vehicle_observation(
                 b, i, eta, nu, (noise, sigma, use_noise), D, G, ce, gam, recv, use_recv, A, bank,
-                tau_ref, inv_tau_max, act, tfrac, obs,
+                tau_ref, inv_tau_max, act, tfrac, out,
             )  # fmt: skip
 
 
@@ -144,23 +150,36 @@ class BatchEnv:
         lim[LIM_SPEED] = s.max_speed
         lim[LIM_RATE] = s.max_rate
         lim[LIM_PENALTY] = self.failure_penalty
+        self._slot = np.zeros(1, dtype=np.int64)  # the obs slot the next call writes
         self._config = (
             np.ascontiguousarray(self.w, dtype=np.float64), 1.0 / s.tau_max,
             np.ascontiguousarray(s.bank.tau_max, dtype=np.float64), lim, int(self.n_steps),
+            self._slot,
         )  # fmt: skip
+        self._n_slots = max(1, OBS_BLOCK_BYTES // (B * N * OBS_DIM * 4))
+        self._k = self._n_slots - 1  # the first call takes a new block
         self._new_obs(np.zeros)  # zeros until the first reset
 
     def _new_obs(self, alloc=np.empty) -> None:
         """A fresh float32 observation buffer for the next full step / reset (the kernel
         writes every row), so arrays handed out earlier are never overwritten and adapters
-        need not copy."""
-        self.obs = alloc((self.B, self.N, OBS_DIM), dtype=np.float32)
-        arrays = (
-            self.reward, self.terms, self.extra, self.ep_cost, self.ep_energy, self.failure,
-            self.obs,
-        )  # fmt: skip
-        ends = (self.terminated, self.truncated)
-        self._outputs = StepOutputs(_ENV_STEP, arrays, ends, self._config)
+        need not copy.  The buffers are consecutive slots of a block of
+        :data:`OBS_BLOCK_BYTES` (one :class:`~uuv_marl.kernel.StepOutputs` per block, so
+        per step only the slot index changes; a kept ``obs`` keeps its block alive)."""
+        k = self._k + 1
+        if k == self._n_slots:
+            B, N = self.B, self.N
+            self._block = alloc((self._n_slots, B, N, OBS_DIM), dtype=np.float32)
+            arrays = (
+                self.reward, self.terms, self.extra, self.ep_cost, self.ep_energy, self.failure,
+                self._block,
+            )  # fmt: skip
+            ends = (self.terminated, self.truncated)
+            self._outputs = StepOutputs(_ENV_STEP, arrays, ends, self._config)
+            k = 0
+        self._k = k
+        self._slot[0] = k
+        self.obs = self._block[k]
 
     def reset(self, rng: np.random.Generator, envs=None) -> np.ndarray:
         """Reset all environments (or the mask/index ``envs``); returns ``obs`` (B, N, D)."""
