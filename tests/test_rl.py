@@ -118,6 +118,10 @@ def test_train_evaluate_cli_smoke(tmp_path, monkeypatch):
         assert k in cfg
     assert cfg["hyperparams"]["learning_rate"] == "lin_3e-4"
     assert cfg["eval"]["analytic_cost"] > 0
+    hist = cfg["eval"]["history"]
+    best = min(hist, key=lambda h: h["mean_cost"])  # the first of equal costs, as kept
+    assert cfg["eval"]["best_cost"] == best["mean_cost"]
+    assert cfg["eval"]["best_timesteps"] == best["timesteps"]
 
     tuned = tmp_path / "tuned.json"
     assert main(["tune", "--scenario", "paper_disturbed_v0", "--budget", "2", "--episodes", "1"]
@@ -174,6 +178,8 @@ def test_save_load_identical_actions(tmp_path):
 
 
 def test_cli_bad_input(capsys):
-    assert main(["train", "--out", "/tmp/x", "--timesteps", "0"]) == 2
-    assert "timesteps" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:  # an argparse usage error (uuv_marl.cli_types)
+        main(["train", "--out", "/tmp/x", "--timesteps", "0"])
+    assert e.value.code == 2
+    assert "argument --timesteps: must be an integer >= 1" in capsys.readouterr().err
     assert main(["tune", "--seed0", "995", "--episodes", "4"]) == 2
