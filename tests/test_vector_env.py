@@ -6,7 +6,7 @@ import pytest
 
 import uuv_marl
 from uuv_marl.envs.batch import BatchEnv
-from uuv_marl.envs.vector import ENV_ID, VehicleVectorEnv
+from uuv_marl.envs.vector import ENV_ID, GroupedVehicleVectorEnv, VehicleVectorEnv
 
 SHORT = {"sim.duration": 0.2}  # 4 steps at dt = 0.05
 
@@ -111,3 +111,57 @@ def test_bad_actions_and_step_before_reset():
         v.step(a)
     with pytest.raises(ValueError, match="options"):
         v.reset(options={"alpha": 0.5})
+
+
+# ------------------------------------------------------------ GroupedVehicleVectorEnv
+def test_grouped_env_is_the_vehicle_env_grouped_by_environment():
+    """Same seed and actions: the grouped env's observations, per-vehicle rewards and
+    episode ends are the per-vehicle env's, regrouped as (B, N, ·); reward = mean over
+    the vehicles; the end-of-episode infos are per environment."""
+    kw = {"scenario": "paper_disturbed_v0", "overrides": SHORT}
+    v = VehicleVectorEnv(num_envs=10, **kw)
+    g = GroupedVehicleVectorEnv(num_envs=2, **kw)
+    assert (g.num_envs, g.B, g.N) == (2, 2, 5)
+    assert g.single_observation_space.shape == (5, 29) and g.observation_space.shape == (2, 5, 29)
+    assert g.single_action_space.shape == (5, 3) and g.action_space.shape == (2, 5, 3)
+    o1, _ = v.reset(seed=4)
+    o2, i2 = g.reset(seed=4)
+    assert i2 == {} and g.observation_space.contains(o2)
+    assert np.array_equal(o1.reshape(2, 5, 29), o2)
+    act = np.random.default_rng(1).uniform(-1, 1, (9, 2, 5, 3)).astype(np.float32)
+    ended = 0
+    for t in range(9):  # crosses an episode end and the autoreset step
+        o1, r1, te1, tr1, inf1 = v.step(act[t].reshape(10, 3))
+        o2, r2, te2, tr2, inf2 = g.step(act[t])
+        assert np.array_equal(o1.reshape(2, 5, 29), o2)
+        assert (
+            np.array_equal(inf2["vehicle_reward"], r1.reshape(2, 5))
+            and inf2["_vehicle_reward"].all()
+        )
+        assert r2.shape == (2,) and r2.dtype == np.float32
+        assert np.allclose(r2, r1.reshape(2, 5).mean(axis=1))
+        assert np.array_equal(te2, te1.reshape(2, 5)[:, 0]) and np.array_equal(
+            tr2, tr1.reshape(2, 5)[:, 0]
+        )
+        if tr2.any() or te2.any():
+            ended += 1
+            assert np.array_equal(inf2["_episode_cost"], te2 | tr2)
+            assert np.array_equal(inf2["episode_cost"], inf1["episode_cost"].reshape(2, 5))
+            assert np.array_equal(inf2["failure_code"], inf1["failure_code"].reshape(2, 5))
+    assert ended == 2
+
+
+def test_grouped_env_bad_input():
+    for bad in (0, -1, 2.0, True):
+        with pytest.raises(ValueError, match="num_envs"):
+            GroupedVehicleVectorEnv("paper_v0", num_envs=bad)
+    g = GroupedVehicleVectorEnv("paper_v0", num_envs=2)
+    with pytest.raises(RuntimeError, match="before reset"):
+        g.step(np.zeros((2, 5, 3), np.float32))
+    g.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions: expected shape \(2, 5, 3\)"):
+        g.step(np.zeros((2, 4, 3), np.float32))
+    a = np.zeros((2, 5, 3), np.float32)
+    a[1, 3, 0] = np.inf
+    with pytest.raises(ValueError, match=r"sub-environment 1 \(vehicle 3\)"):
+        g.step(a)

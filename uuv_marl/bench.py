@@ -34,10 +34,16 @@ Keys of the JSON report (``--json OUT``):
   and ``ratio_rllib_batched_vs_naive`` (median of per-repeat ratios): sampling throughput
   through Ray RLlib's env runners (PPO module, exploration on, built in this process, no
   Ray cluster), timed in alternating repeats with the same number of environments
-  (``RLLIB_ENVS``, paper_v0): the naive path (RLlib's multi-agent runner over
-  ``ParallelPettingZooEnv(uuv_marl.parallel_env())`` copies) vs the batched path (the
-  single-agent runner over one :class:`uuv_marl.envs.vector.VehicleVectorEnv`); details
-  under ``"rllib"``.  Null (and said so in ``note``) when the ``rllib`` extra is missing.
+  (``RLLIB_ENVS``, also with ``--quick``; paper_v0) and the same steps per ``sample()``
+  call: the naive path (RLlib's multi-agent runner over
+  ``ParallelPettingZooEnv(uuv_marl.parallel_env())`` copies) vs the batched path as
+  ``uuv-marl train --backend rllib`` runs it (the grouped runner of
+  :mod:`uuv_marl.rl.rllib_grouped` over one
+  :class:`uuv_marl.envs.vector.GroupedVehicleVectorEnv`: one RLlib sub-env per
+  environment); details under ``"rllib"``, with the per-vehicle sub-env path (RLlib's own
+  single-agent runner over one :class:`uuv_marl.envs.vector.VehicleVectorEnv`) as
+  ``rllib.vehicle_subenv_agent_steps_per_s`` and ``rllib.ratio_vehicle_subenv_vs_naive``.
+  Null (and said so in ``note``) when the ``rllib`` extra is missing.
 
 ``--quick`` uses small sizes and short loops (for tests and smoke checks).
 """
@@ -62,7 +68,9 @@ VMAS_ENVS = 4096
 QUICK_VMAS_ENVS = 16
 N_AGENTS = 5
 RLLIB_ENVS = 16
-QUICK_RLLIB_ENVS = 2
+#: the same B as the full run: with a handful of envs RLlib's fixed per-step cost (module
+#: call, connector pipelines) dominates both paths and the ratio measures latency instead
+QUICK_RLLIB_ENVS = RLLIB_ENVS
 
 #: Performance targets checked in the report's ``targets`` section.
 TARGETS = {
@@ -465,13 +473,13 @@ def bench_rllib(quick: bool, repeats: int) -> dict[str, Any] | None:
         n_envs=QUICK_RLLIB_ENVS if quick else RLLIB_ENVS,
         repeats=repeats,
         min_time=0.3 if quick else 3.0,
-        steps_per_call=8 if quick else 32,
+        steps_per_call=32,  # per sample() call, as in the full run
     )
 
 
 def _rllib_keys(rep: dict, spread: dict, quick: bool, R: int) -> str | None:
     """Fill the ``rllib_*`` keys; returns a note when the extra is missing."""
-    _log("RLlib env runners: naive ParallelPettingZooEnv vs batched VehicleVectorEnv ...")
+    _log("RLlib env runners: naive ParallelPettingZooEnv vs batched (grouped) vector env ...")
     r = bench_rllib(quick, R)
     keys = (
         "rllib_naive_agent_steps_per_s",
@@ -488,6 +496,11 @@ def _rllib_keys(rep: dict, spread: dict, quick: bool, R: int) -> str | None:
         rep[k] = st["median"]
         spread[k] = st
     rep["rllib"] = {k: v for k, v in r.items() if not k.endswith(("_rates", "ratios"))}
+    if "vehicle_subenv_rates" in r:
+        rep["rllib"]["vehicle_subenv_agent_steps_per_s"] = _stats(r["vehicle_subenv_rates"])[
+            "median"
+        ]
+        rep["rllib"]["ratio_vehicle_subenv_vs_naive"] = _stats(r["ratios_vehicle_subenv"])["median"]
     _log(
         f"  naive {rep[keys[0]]:.0f}, batched {rep[keys[1]]:.0f} vehicle-steps/s "
         f"(ratio {rep[keys[2]]:.2f})"

@@ -68,7 +68,7 @@ from uuv_marl.envs.batch import BatchEnv
 from uuv_marl.residual import MODES
 from uuv_marl.scenario import Scenario, load_scenario
 
-__all__ = ["VehicleVectorEnv", "ENV_ID", "make_vehicle_vector_env"]
+__all__ = ["VehicleVectorEnv", "GroupedVehicleVectorEnv", "ENV_ID", "make_vehicle_vector_env"]
 
 #: Gymnasium id registered by ``import uuv_marl`` (``vector_entry_point`` only).
 ENV_ID = "uuv_marl/VehicleVector-v0"
@@ -151,49 +151,139 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
         obs = self.env.reset(self._rng)
         self._autoreset[:] = False
         self._started = True
-        return obs.reshape(self.num_envs, -1), {}
+        return obs.reshape(self.observation_space.shape), {}
 
     def step(self, actions):
         """One step of every environment (module doc: NEXT_STEP autoreset)."""
+        obs, rew, term_b, trunc_b, infos = self._step_envs(actions)
+        n = self.N
+        return obs, rew.reshape(-1), np.repeat(term_b, n), np.repeat(trunc_b, n), infos
+
+    def _step_envs(self, actions):
+        """The step shared with :class:`GroupedVehicleVectorEnv`: obs (batched space), reward
+        (B, N) float32, terminated / truncated per environment (B,), vector infos."""
         if not self._started:
-            raise RuntimeError("VehicleVectorEnv.step() called before reset()")
+            raise RuntimeError(f"{type(self).__name__}.step() called before reset()")
         env = self.env
+        nv = self.B * self.N
         a = np.asarray(actions)
-        if a.shape != (self.num_envs, 3) and a.size != self.num_envs * 3:
-            raise ValueError(f"actions: expected shape ({self.num_envs}, 3), got {a.shape}")
+        if a.size != nv * 3:
+            raise ValueError(f"actions: expected shape {self.action_space.shape}, got {a.shape}")
         act = env.action
         np.copyto(act, a.reshape(act.shape), casting="unsafe")
         if not np.isfinite(act).all():
-            bad = int(np.flatnonzero(~np.isfinite(act).reshape(self.num_envs, 3).all(1))[0])
-            raise ValueError(f"actions: sub-environment {bad} has a NaN/inf action")
+            bad = int(np.flatnonzero(~np.isfinite(act).reshape(nv, 3).all(1))[0])
+            raise ValueError(f"actions: {self._where(bad)} has a NaN/inf action")
         _, reward, term, trunc, failure = env.step(self._rng, act)
-        rew = reward.astype(np.float32).reshape(-1)
+        rew = reward.astype(np.float32).reshape(self.B, self.N)
         term_b = term.copy()
         trunc_b = trunc & ~term
         ar = self._autoreset
         infos: dict = {}
         if ar.any():  # finished last step: reset now, this step's results are discarded
             env.reset(self._rng, ar)
-            rew.reshape(self.B, self.N)[ar] = 0.0
+            rew[ar] = 0.0
             term_b[ar] = False
             trunc_b[ar] = False
         done = term_b | trunc_b
         if done.any():
-            mask = np.repeat(done, self.N)
-            infos = {
-                "failure_code": np.where(mask, failure.reshape(-1), 0),
-                "_failure_code": mask,
-                "episode_cost": np.where(mask, env.ep_cost.sum(axis=2).reshape(-1), 0.0),
-                "_episode_cost": mask,
-                "episode_energy_J": np.where(mask, env.ep_energy.reshape(-1), 0.0),
-                "_episode_energy_J": mask,
-            }
+            infos = self._episode_infos(done, failure)
         self._autoreset = done
-        obs = env.obs.reshape(self.num_envs, -1)  # a fresh buffer each step: no copy needed
-        return obs, rew, np.repeat(term_b, self.N), np.repeat(trunc_b, self.N), infos
+        obs = env.obs.reshape(self.observation_space.shape)  # a fresh buffer: no copy needed
+        return obs, rew, term_b, trunc_b, infos
+
+    def _where(self, k: int) -> str:
+        """Names vehicle ``k = b·N + i`` in an error message."""
+        return f"sub-environment {k}"
+
+    def _episode_infos(self, done: np.ndarray, failure: np.ndarray) -> dict:
+        """Vector infos (array + ``_key`` mask) of the vehicles whose episode ended."""
+        env = self.env
+        mask = np.repeat(done, self.N)
+        return {
+            "failure_code": np.where(mask, failure.reshape(-1), 0),
+            "_failure_code": mask,
+            "episode_cost": np.where(mask, env.ep_cost.sum(axis=2).reshape(-1), 0.0),
+            "_episode_cost": mask,
+            "episode_energy_J": np.where(mask, env.ep_energy.reshape(-1), 0.0),
+            "_episode_energy_J": mask,
+        }
 
     def close_extras(self, **kwargs) -> None:
         pass
+
+
+class GroupedVehicleVectorEnv(VehicleVectorEnv):
+    """B batched environments as B Gymnasium sub-environments, each carrying its N vehicles.
+
+    The same simulator, seeding, episode ends and NEXT_STEP autoreset as
+    :class:`VehicleVectorEnv`, grouped by environment: ``num_envs`` = B (not B·N),
+    ``single_observation_space`` ``Box(-10, 10, (N, 29))``, ``single_action_space``
+    ``Box(-1, 1, (N, 3))``; row i of an environment is vehicle i.  A client that pays a
+    per-sub-environment cost (RLlib's env runner: one episode object per sub-environment)
+    pays it B times per step instead of B·N times.
+
+    Rewards: ``reward`` (B,) is the mean over the environment's vehicles (a summary, e.g.
+    for RLlib's episode-return metric); the per-vehicle rewards are in every step's infos
+    as ``vehicle_reward`` (B, N) float32 (mask ``_vehicle_reward`` all True), so that a
+    learner can keep per-vehicle rewards (:mod:`uuv_marl.rl.rllib_grouped` does).  The
+    end-of-episode infos (``failure_code``, ``episode_cost``, ``episode_energy_J``) are
+    (B, N) with a (B,) mask.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario | str = "paper_disturbed_v0",
+        num_envs: int | None = None,
+        overrides: dict | None = None,
+        **kwargs,
+    ):
+        sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+        if overrides:
+            sc = sc.replace(**overrides)
+        if num_envs is None:
+            num_envs = 1
+        if (
+            isinstance(num_envs, bool)
+            or not isinstance(num_envs, (int, np.integer))
+            or num_envs < 1
+        ):
+            raise ValueError(
+                f"num_envs: the number of environments (sub-environments of N vehicles each) "
+                f"must be an integer >= 1, got {num_envs!r}"
+            )
+        super().__init__(sc, num_envs=int(num_envs) * sc.n_vehicles, **kwargs)
+        self.num_envs = self.B
+        n, clip = self.N, self.env.obs_clip
+        self.single_observation_space = gymnasium.spaces.Box(
+            -clip, clip, (n, self.env.obs_dim), np.float32
+        )
+        self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (n, 3), np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.B)
+        self.action_space = batch_space(self.single_action_space, self.B)
+        self._all = np.ones(self.B, dtype=bool)
+
+    def step(self, actions):
+        """One step of every environment; reward (B,) = mean over vehicles (class doc)."""
+        obs, rew, term_b, trunc_b, infos = self._step_envs(actions)
+        infos["vehicle_reward"] = rew
+        infos["_vehicle_reward"] = self._all
+        return obs, rew.mean(axis=1, dtype=np.float32), term_b, trunc_b, infos
+
+    def _where(self, k: int) -> str:
+        return f"sub-environment {k // self.N} (vehicle {k % self.N})"
+
+    def _episode_infos(self, done: np.ndarray, failure: np.ndarray) -> dict:
+        env = self.env
+        z = ~done[:, None]
+        return {
+            "failure_code": np.where(z, 0, failure),
+            "_failure_code": done,
+            "episode_cost": np.where(z, 0.0, env.ep_cost.sum(axis=2)),
+            "_episode_cost": done,
+            "episode_energy_J": np.where(z, 0.0, env.ep_energy),
+            "_episode_energy_J": done,
+        }
 
 
 def make_vehicle_vector_env(num_envs: int | None = None, **kwargs) -> VehicleVectorEnv:

@@ -3,20 +3,31 @@
 Needs the ``rllib`` extra (``pip install 'uuv-marl[rllib]'``); ray is imported only inside
 the functions, so importing this module is cheap and :func:`require_ray` names the fix.
 
-Two env paths, both registered with ``ray.tune.registry.register_env`` by
+Three env paths, all registered with ``ray.tune.registry.register_env`` by
 :func:`register_envs` (RLlib's new API stack, ``PPOConfig().environment(...)``):
 
+- **grouped** (:data:`GROUPED_ENV`, the default of ``uuv-marl train --backend rllib``):
+  :class:`uuv_marl.envs.vector.GroupedVehicleVectorEnv`, a Gymnasium ``VectorEnv`` of B
+  environments as B sub-environments of N vehicles each (obs (N, 29), action (N, 3)) over
+  one :class:`~uuv_marl.envs.batch.BatchEnv`, run by
+  :class:`uuv_marl.rl.rllib_grouped.GroupedEnvRunner` (RLlib's single-agent env runner,
+  built through the ``vector_entry_point``; ``num_envs_per_env_runner=B``).  RLlib's
+  per-sub-environment Python work is paid B times per step instead of B·N times.  One
+  module shared by all vehicles (``default_policy``) applied to the (B·N, 29) batch; the
+  runner returns per-vehicle episode chunks with per-vehicle rewards, so the PPO update
+  is the same as on the batched path (tested bit-identical for the same seed).
 - **batched** (:data:`BATCHED_ENV`): :class:`uuv_marl.envs.vector.VehicleVectorEnv`, a
-  Gymnasium ``VectorEnv`` of B environments × N vehicles = B·N sub-environments over one
-  :class:`~uuv_marl.envs.batch.BatchEnv`.  RLlib's single-agent env runner builds it
-  through the ``vector_entry_point`` (``env_runners(gym_env_vectorize_mode=
-  "vector_entry_point", num_envs_per_env_runner=B·N)``), so every env runner steps B·N
-  vehicles in one compiled call.  One policy shared by all vehicles (RLlib's
-  ``default_policy``).
+  Gymnasium ``VectorEnv`` of B environments × N vehicles = B·N one-vehicle
+  sub-environments over one ``BatchEnv``, run by RLlib's own single-agent env runner
+  (``gym_env_vectorize_mode="vector_entry_point", num_envs_per_env_runner=B·N``).  Same
+  shared policy; kept as the plain-RLlib reference of the grouped path.
 - **naive** (:data:`NAIVE_ENV`): RLlib's ``ParallelPettingZooEnv`` around
   :func:`uuv_marl.parallel_env`, run by RLlib's multi-agent env runner (B PettingZoo envs
   stepped one by one in Python).  Used for per-agent policies (one module per vehicle,
   ``uuv_0 … uuv_{N−1}``) and as the comparison in ``uuv-marl bench``.
+
+All three count vehicle steps (``timesteps``, ``train_batch_size``): the multi-agent
+runner's agent steps, the grouped runner's N steps per environment step.
 
 Agents (``uuv-marl train --backend rllib --out DIR``): RLlib's own checkpoints
 (``Algorithm.save_to_path``) in ``DIR/checkpoint`` (final) and ``DIR/best_checkpoint``
@@ -66,7 +77,10 @@ __all__ = [
 ]
 
 BATCHED_ENV = "uuv_marl_vehicle_vector"
+GROUPED_ENV = "uuv_marl_grouped_vector"
 NAIVE_ENV = "uuv_marl_parallel"
+#: the env paths of :func:`build_config`
+PATHS = ("grouped", "batched", "naive")
 RAY_HINT = "pip install 'uuv-marl[rllib]'"
 AGENT_KIND = "rllib"
 
@@ -121,6 +135,16 @@ def make_batched_env(cfg):
     )
 
 
+def make_grouped_env(cfg):
+    """RLlib env creator of :data:`GROUPED_ENV`: ``cfg["num_envs"]`` environments of N
+    vehicles each as sub-envs (:class:`~uuv_marl.envs.vector.GroupedVehicleVectorEnv`)."""
+    from uuv_marl.envs.vector import GroupedVehicleVectorEnv
+
+    return GroupedVehicleVectorEnv(
+        num_envs=cfg.get("num_envs"), overrides=cfg.get("overrides"), **_env_kwargs(cfg)
+    )
+
+
 def make_naive_env(cfg):
     """RLlib env creator of :data:`NAIVE_ENV`: ``ParallelPettingZooEnv(parallel_env(...))``."""
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
@@ -134,11 +158,12 @@ def make_naive_env(cfg):
 
 
 def register_envs() -> None:
-    """Register :data:`BATCHED_ENV` and :data:`NAIVE_ENV` with RLlib."""
+    """Register :data:`GROUPED_ENV`, :data:`BATCHED_ENV` and :data:`NAIVE_ENV` with RLlib."""
     require_ray()
     from ray.tune.registry import register_env
 
     register_env(BATCHED_ENV, make_batched_env)
+    register_env(GROUPED_ENV, make_grouped_env)
     register_env(NAIVE_ENV, make_naive_env)
 
 
@@ -154,7 +179,7 @@ def _per_agent_mapping(agent_id, episode=None, **kwargs):
 def build_config(
     scenario: str = "paper_disturbed_v0",
     *,
-    path: str = "batched",
+    path: str = "grouped",
     per_agent: bool = False,
     n_envs: int | None = None,
     num_env_runners: int = 0,
@@ -164,18 +189,21 @@ def build_config(
     seed: int = 0,
     hp: dict | None = None,
 ):
-    """A ``PPOConfig`` for ``path`` ``"batched"`` (shared policy over the vector env) or
-    ``"naive"`` (RLlib's multi-agent runner over the PettingZoo env; shared ``"shared"``
-    module, or one module per vehicle with ``per_agent``)."""
+    """A ``PPOConfig`` for ``path`` ``"grouped"`` (default; shared policy, one RLlib
+    sub-env per environment, :mod:`uuv_marl.rl.rllib_grouped`), ``"batched"`` (shared
+    policy, one RLlib sub-env per vehicle) or ``"naive"`` (RLlib's multi-agent runner over
+    the PettingZoo env; shared ``"shared"`` module, or one module per vehicle with
+    ``per_agent``).  The train batch is ``rollout_fragment_length`` × B × N vehicle steps
+    per env runner on every path."""
     require_ray()
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 
     from uuv_marl.scenario import load_scenario
 
-    if path not in ("batched", "naive"):
-        raise ValueError(f"path: unknown {path!r}; allowed: ['batched', 'naive']")
-    if per_agent and path == "batched":
+    if path not in PATHS:
+        raise ValueError(f"path: unknown {path!r}; allowed: {list(PATHS)}")
+    if per_agent and path != "naive":
         raise ValueError("per_agent: per-agent policies need path='naive' (RLlib multi-agent)")
     h = {**DEFAULTS, **(hp or {})}
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
@@ -191,7 +219,7 @@ def build_config(
     T = int(h["rollout_fragment_length"])
     runners = max(1, num_env_runners)
     cfg = PPOConfig().environment(
-        BATCHED_ENV if path == "batched" else NAIVE_ENV,
+        {"grouped": GROUPED_ENV, "batched": BATCHED_ENV, "naive": NAIVE_ENV}[path],
         env_config=env_config,
         disable_env_checking=True,
         # the env clips actions to [-1, 1] itself (in the compiled kernel): RLlib's
@@ -200,7 +228,33 @@ def build_config(
         normalize_actions=False,
         clip_actions=False,
     )
-    if path == "batched":
+    if path == "grouped":
+        import gymnasium
+        from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+        from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
+        from uuv_marl.rl import rllib_grouped as G
+
+        cfg = cfg.env_runners(
+            env_runner_cls=G.GroupedEnvRunner,
+            num_env_runners=num_env_runners,
+            num_envs_per_env_runner=B,
+            gym_env_vectorize_mode="vector_entry_point",
+            rollout_fragment_length=T,
+            env_to_module_connector=G.env_to_module,
+            module_to_env_connector=G.module_to_env,
+            add_default_connectors_to_env_to_module_pipeline=False,
+            add_default_connectors_to_module_to_env_pipeline=False,
+        )
+        # the module is built on one vehicle's spaces (parameter sharing), not the env's
+        cfg = cfg.rl_module(
+            rl_module_spec=RLModuleSpec(
+                observation_space=gymnasium.spaces.Box(-OBS_CLIP, OBS_CLIP, (OBS_DIM,), np.float32),
+                action_space=gymnasium.spaces.Box(-1.0, 1.0, (3,), np.float32),
+            )
+        )
+        batch = T * B * N * runners  # vehicle steps (the runner counts N per env step)
+    elif path == "batched":
         cfg = cfg.env_runners(
             num_env_runners=num_env_runners,
             num_envs_per_env_runner=B * N,
@@ -384,6 +438,7 @@ def train(
     address: str | None = None,
     num_env_runners: int = 0,
     per_agent: bool = False,
+    env_path: str | None = None,
     n_envs: int | None = None,
     seed: int = 0,
     mode: str = "residual",
@@ -396,8 +451,9 @@ def train(
 ) -> dict[str, Any]:
     """Train PPO with RLlib until ``timesteps`` vehicle steps are sampled; write ``out``.
 
-    Shared policy over the batched env by default; ``per_agent``: one policy per vehicle
-    over the naive multi-agent path.  Held-out evaluation (``eval_episodes`` seeds from
+    Shared policy over the grouped env path by default (``env_path`` picks another path
+    of :func:`build_config`); ``per_agent``: one policy per vehicle over the naive
+    multi-agent path.  Held-out evaluation (``eval_episodes`` seeds from
     ``eval_seed0`` = 10 000, as the SB3 trainer) every ``eval_freq`` steps (default: only
     at the end) keeps ``best_checkpoint``.  Returns the ``config.json`` dict."""
     from uuv_marl.rl.episodes import METRIC_KEYS, run_episodes
@@ -412,7 +468,7 @@ def train(
     N = sc.n_vehicles
     n_eval = int(eval_episodes if eval_episodes is not None else h["eval_episodes"])
     seeds = list(range(int(h["eval_seed0"]), int(h["eval_seed0"]) + n_eval))
-    path = "naive" if per_agent else "batched"
+    path = env_path or ("naive" if per_agent else "grouped")
     os.makedirs(out, exist_ok=True)
     out = os.path.abspath(out)
     tmp = start_ray(address)
@@ -622,10 +678,11 @@ def load_agent(d: str, cfg: dict, which: str | None = None):
 
 # ---------------------------------------------------------------------------- bench
 def _runner(config, multi: bool):
+    """The env runner of ``config`` (its ``env_runner_cls`` if set), built in this process."""
     from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
     from ray.rllib.env.single_agent_env_runner import SingleAgentEnvRunner
 
-    cls = MultiAgentEnvRunner if multi else SingleAgentEnvRunner
+    cls = config.env_runner_cls or (MultiAgentEnvRunner if multi else SingleAgentEnvRunner)
     return cls(config=config)
 
 
@@ -642,14 +699,26 @@ def bench_sampling(
     repeats: int = 3,
     min_time: float = 2.0,
     steps_per_call: int = 32,
+    paths: tuple[str, ...] = PATHS,
 ) -> dict[str, Any] | None:
     """Sampling throughput (vehicle-steps/s, exploration on) of RLlib's env runners, built
-    in this process (no Ray cluster): the naive path (multi-agent runner over ``n_envs``
-    ``ParallelPettingZooEnv``s) and the batched path (single-agent runner over one
-    ``VehicleVectorEnv`` of ``n_envs`` × N vehicles), same PPO module (64×64), timed in
-    alternating repeats; each ``sample()`` call collects ``steps_per_call`` steps of every
-    environment (as a rollout fragment does in training).  Vehicle steps are counted from
-    the returned episodes.  None when ray[rllib] is not installed."""
+    in this process (no Ray cluster), for the env ``paths`` (default all three):
+
+    - ``naive``: RLlib's multi-agent runner over ``n_envs`` ``ParallelPettingZooEnv``s;
+    - ``grouped`` (the batched path of ``uuv-marl train --backend rllib``): the
+      :class:`~uuv_marl.rl.rllib_grouped.GroupedEnvRunner` over one
+      ``GroupedVehicleVectorEnv`` of ``n_envs`` sub-envs of N vehicles;
+    - ``batched``: RLlib's single-agent runner over one ``VehicleVectorEnv`` of
+      ``n_envs`` × N one-vehicle sub-envs.
+
+    Same PPO module (64×64) everywhere, timed in alternating repeats; each ``sample()``
+    call collects ``steps_per_call`` steps of every environment (as a rollout fragment
+    does in training).  Vehicle steps are counted from the returned episodes (agent steps
+    of the multi-agent episodes, lengths of the per-vehicle episodes).  Returns
+    ``{path}_rates`` per path and ``ratios`` = grouped / naive per repeat (the
+    ``ratio_rllib_batched_vs_naive`` of ``uuv-marl bench``); ``batched_rates`` is the
+    grouped path's (the batched env as trained), ``vehicle_subenv_rates`` the one-vehicle
+    sub-env path's.  None when ray[rllib] is not installed."""
     try:
         require_ray()
     except ImportError:
@@ -659,8 +728,13 @@ def bench_sampling(
     torch.set_num_threads(1)
     from uuv_marl.scenario import load_scenario
 
+    bad = [p for p in paths if p not in PATHS]
+    if bad or "naive" not in paths or "grouped" not in paths:
+        raise ValueError(
+            f"paths: must include 'naive' and 'grouped', from {list(PATHS)}; got {paths}"
+        )
     N = load_scenario(scenario).n_vehicles
-    per_call = int(steps_per_call) * n_envs * N  # vehicle steps (both runners count those)
+    per_call = int(steps_per_call) * n_envs * N  # vehicle steps (all runners count those)
     out: dict[str, Any] = {
         "scenario": scenario,
         "n_envs": n_envs,
@@ -668,12 +742,12 @@ def bench_sampling(
         "steps_per_call": int(steps_per_call),
     }
     runners = {}
-    for path in ("naive", "batched"):
+    for path in paths:
         cfg = build_config(scenario, path=path, n_envs=n_envs, num_env_runners=0, seed=0)
         r = _runner(cfg, multi=path == "naive")
         r.sample(num_timesteps=per_call, explore=True)  # warm-up (kernel load, torch)
         runners[path] = r
-    rates: dict[str, list[float]] = {"naive": [], "batched": []}
+    rates: dict[str, list[float]] = {p: [] for p in paths}
     for _ in range(repeats):
         for path, r in runners.items():
             n = 0
@@ -688,6 +762,11 @@ def bench_sampling(
     for r in runners.values():
         r.stop()
     out["naive_rates"] = rates["naive"]
-    out["batched_rates"] = rates["batched"]
-    out["ratios"] = [b / a for a, b in zip(rates["naive"], rates["batched"], strict=True)]
+    out["batched_rates"] = rates["grouped"]
+    if "batched" in rates:
+        out["vehicle_subenv_rates"] = rates["batched"]
+        out["ratios_vehicle_subenv"] = [
+            b / a for a, b in zip(rates["naive"], rates["batched"], strict=True)
+        ]
+    out["ratios"] = [b / a for a, b in zip(rates["naive"], rates["grouped"], strict=True)]
     return out
