@@ -6,7 +6,9 @@
 - :class:`PathFollowingEnv` / :class:`FormationEnv` — Gymnasium envs registered as
   ``uuv_marl/PathFollowing-v0`` and ``uuv_marl/Formation-v0``;
 - :class:`VehicleVectorEnv` — Gymnasium ``VectorEnv``, B environments × N vehicles as B·N
-  sub-environments (``gymnasium.make_vec("uuv_marl/VehicleVector-v0", num_envs=...)``);
+  sub-environments (``gymnasium.make_vec("uuv_marl/VehicleVector-v0", num_envs=...)``),
+  and :class:`GroupedVehicleVectorEnv` — the same grouped by environment (B
+  sub-environments of N vehicles; RLlib's grouped env path);
 - :class:`FormationViewer`, :func:`record_episode`, :func:`save_episode_gif` — rendering.
 """
 
@@ -23,6 +25,7 @@ _WHERE = {
     "PathFollowingEnv": "gym_envs",
     "FormationEnv": "gym_envs",
     "VehicleVectorEnv": "vector",
+    "GroupedVehicleVectorEnv": "vector",
     "FormationViewer": "viewer",
     "record_episode": "viewer",
     "save_episode_gif": "viewer",

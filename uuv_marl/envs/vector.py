@@ -54,6 +54,12 @@ Arguments
     (``"paper"`` | ``"pid"``), ``gains`` (packed gains of a tuned analytic law),
     ``overrides`` (dotted scenario overrides, e.g. ``{"sim.duration": 1.0}``).
 
+Grouped by environment
+    :class:`GroupedVehicleVectorEnv` is the same simulator with one sub-environment per
+    environment (``num_envs`` = B; obs (N, 29), action (N, 3), reward = the mean over the
+    vehicles, per-vehicle rewards in the infos' ``vehicle_reward``), for clients that pay a
+    cost per sub-environment (RLlib's env runner, :mod:`uuv_marl.rl.rllib_grouped`).
+
 Version History
     v0: initial version.
 """

@@ -109,8 +109,11 @@ def module_to_env(env=None, spaces=None):
 
 def split_episode(ep: SingleAgentEpisode, n: int, obs_space=None, act_space=None) -> list:
     """N per-vehicle episode chunks of an environment episode chunk ``ep`` (obs (N, 29),
-    action (N, 3), per-vehicle rewards in the infos' ``vehicle_reward``); per-step
-    scalars of ``extra_model_outputs`` (e.g. the weights' sequence number) are copied."""
+    action (N, 3), per-vehicle rewards in the infos' ``vehicle_reward``).  Each vehicle
+    gets row i of every ``extra_model_outputs`` entry whose per-step shape starts with N
+    (log-prob (N,), distribution inputs (N, 6)); per-step scalars (the weights' sequence
+    number) are copied.  Chunk i keeps the chunk's ``t_started`` and end flags (an
+    environment's vehicles end together) and has id ``<ep.id_>_v<i>``."""
     L = len(ep)
     obs = np.asarray(ep.get_observations())  # (L+1, N, 29)
     act = np.asarray(ep.get_actions())  # (L, N, 3)
