@@ -83,6 +83,27 @@ def test_bench_sampling_paths_and_keys():
     assert all(x > 0 for x in r["naive_rates"] + r["batched_rates"])
 
 
+def test_bench_report_keys(monkeypatch):
+    """``uuv-marl bench``'s rllib keys: medians of the measured lists; the details under
+    ``"rllib"`` hold scalars only (the per-vehicle sub-env path's median and ratio)."""
+    from uuv_marl import bench
+
+    def tiny(quick, repeats):
+        return R.bench_sampling(
+            "paper_v0", n_envs=1, repeats=repeats, min_time=0.0, steps_per_call=2
+        )
+
+    monkeypatch.setattr(bench, "bench_rllib", tiny)
+    rep, spread = {}, {}
+    assert bench._rllib_keys(rep, spread, True, 3) is None
+    assert rep["ratio_rllib_batched_vs_naive"] == spread["ratio_rllib_batched_vs_naive"]["median"]
+    assert spread["ratio_rllib_batched_vs_naive"]["n"] == 3
+    d = rep["rllib"]
+    assert d["n_envs"] == 1 and d["n_vehicles"] == 5 and d["steps_per_call"] == 2
+    assert d["vehicle_subenv_agent_steps_per_s"] > 0 and d["ratio_vehicle_subenv_vs_naive"] > 0
+    assert not any(isinstance(v, (list, dict)) for v in d.values())
+
+
 @pytest.mark.slow
 def test_one_ppo_iteration_identical_to_per_vehicle_path(monkeypatch):
     """One PPO iteration (sampling, GAE, two epochs of minibatch updates) from the same

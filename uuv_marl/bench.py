@@ -500,7 +500,7 @@ def _rllib_keys(rep: dict, spread: dict, quick: bool, R: int) -> str | None:
         rep["rllib"]["vehicle_subenv_agent_steps_per_s"] = _stats(r["vehicle_subenv_rates"])[
             "median"
         ]
-        rep["rllib"]["ratio_vehicle_subenv_vs_naive"] = _stats(r["ratios_vehicle_subenv"])["median"]
+        rep["rllib"]["ratio_vehicle_subenv_vs_naive"] = _stats(r["vehicle_subenv_ratios"])["median"]
     _log(
         f"  naive {rep[keys[0]]:.0f}, batched {rep[keys[1]]:.0f} vehicle-steps/s "
         f"(ratio {rep[keys[2]]:.2f})"

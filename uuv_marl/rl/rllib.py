@@ -717,8 +717,9 @@ def bench_sampling(
     of the multi-agent episodes, lengths of the per-vehicle episodes).  Returns
     ``{path}_rates`` per path and ``ratios`` = grouped / naive per repeat (the
     ``ratio_rllib_batched_vs_naive`` of ``uuv-marl bench``); ``batched_rates`` is the
-    grouped path's (the batched env as trained), ``vehicle_subenv_rates`` the one-vehicle
-    sub-env path's.  None when ray[rllib] is not installed."""
+    grouped path's (the batched env as trained), ``vehicle_subenv_rates`` and
+    ``vehicle_subenv_ratios`` (per-vehicle sub-env / naive) the one-vehicle sub-env
+    path's when measured.  None when ray[rllib] is not installed."""
     try:
         require_ray()
     except ImportError:
@@ -765,7 +766,7 @@ def bench_sampling(
     out["batched_rates"] = rates["grouped"]
     if "batched" in rates:
         out["vehicle_subenv_rates"] = rates["batched"]
-        out["ratios_vehicle_subenv"] = [
+        out["vehicle_subenv_ratios"] = [
             b / a for a, b in zip(rates["naive"], rates["batched"], strict=True)
         ]
     out["ratios"] = [b / a for a, b in zip(rates["naive"], rates["grouped"], strict=True)]
