@@ -1,5 +1,6 @@
-"""Pitch-attitude guard (uuv_marl.control.guard): off by default, exact ramp when on, and
-it removes the tuned law's early pitch-limit failures on draws of mixed_v1."""
+"""Pitch-attitude and surge guards (uuv_marl.control.guard): off by default, exact ramps
+when on; the pitch guard removes the tuned law's early pitch-limit failures on draws of
+mixed_v1, the surge guard keeps the law from braking a vehicle backwards."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from uuv_marl.control import layout as L
-from uuv_marl.control.guard import pitch_guard
+from uuv_marl.control.guard import pitch_guard, surge_guard
 from uuv_marl.distribution import load_distribution
 from uuv_marl.rl.episodes import analytic_cost
 from uuv_marl.rl.tune import apply_gains, paper_gains
@@ -78,3 +79,72 @@ def test_guard_removes_early_pitch_limit_failures(seed):
     assert off["failure_rate"] > 0 and "pitch_limit" in off["failure_causes"]
     assert on["failure_rate"] == 0.0
     assert on["mean_cost"] < 0.5 * off["mean_cost"]
+
+
+# ---------------------------------------------------------------------------- surge guard
+def _srow(u0=None, w=0.5, t=2000.0):
+    g = np.zeros(L.NG)
+    g[L.SG_U] = -np.inf if u0 is None else u0
+    g[L.SG_W] = w
+    g[L.SG_T] = t
+    return g
+
+
+def test_pack_gains_leaves_the_surge_guard_off():
+    G = L.pack_gains(load_scenario("paper_v0"))
+    assert np.all(np.isneginf(G[:, L.SG_U])) and np.all(G[:, L.SG_T] == 0.0)
+    for u in (-5.0, -0.1, 0.0, 3.0):
+        assert surge_guard(-1234.0, u, G[0]) == -1234.0
+
+
+@pytest.mark.parametrize("u, tx, expected", [(1.0, -1500.0, -1500.0), (0.5, -1500.0, -1500.0),
+                                             (0.25, -1500.0, 1000.0), (0.0, -1500.0, 2000.0),
+                                             (-2.0, -1500.0, 2000.0), (0.25, 1800.0, 1800.0),
+                                             (0.4, 300.0, 400.0)])  # fmt: skip
+def test_surge_guard_ramp(u, tx, expected):
+    assert surge_guard(tx, u, _srow(0.5)) == pytest.approx(expected, abs=1e-9)
+
+
+def test_apply_gains_validates_the_surge_guard():
+    sc = load_scenario("paper_v0")
+    base = paper_gains(sc)
+    G = apply_gains(sc, dict(base, surge_guard_mps=0.5))
+    assert np.all(G[:, L.SG_U] == 0.5) and np.all(G[:, L.SG_W] == 0.5)
+    assert np.all(G[:, L.SG_T] == 2000.0)  # tau_max of T_x
+    for bad in (-0.1, 11.0, float("nan")):
+        with pytest.raises(ValueError, match="surge_guard_mps"):
+            apply_gains(sc, dict(base, surge_guard_mps=bad))
+    with pytest.raises(ValueError, match="surge_guard_width_mps"):
+        apply_gains(sc, dict(base, surge_guard_mps=0.5, surge_guard_width_mps=0.0))
+
+
+def test_surge_guard_keeps_the_tuned_law_from_braking_backwards():
+    """Held-out draw 900018 of mixed_v0, episode seed 1008: the mixed_v1 tuned law (total-
+    speed law (26)) brakes one vehicle to u ~ -4 m/s and the episode fails; with the surge
+    guard at 0.5 m/s the surge stays positive and the episode survives."""
+    import json
+
+    from uuv_marl.envs.batch import BatchEnv
+    from uuv_marl.rl.episodes import STEP_SALT
+    from uuv_marl.rl.tune import gains_from_json
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    tuned = json.loads((root / "agents/tuned/mixed_v1.json").read_text())
+    guarded = json.loads((root / "agents/tuned/mixed_v1_guards.json").read_text())
+    assert guarded["gains"] == dict(tuned["gains"], surge_guard_mps=0.5)
+    sc = load_distribution("mixed_v0").sample(900018)
+    out = {}
+    for name, data in (("tuned", tuned), ("guarded", guarded)):
+        env = BatchEnv(sc, batch_size=1, mode="residual", gains=gains_from_json(sc, data))
+        env.reset(np.random.default_rng(1008))
+        rng = np.random.default_rng([1008, STEP_SALT])
+        umin, failed = np.inf, False
+        for _ in range(env.n_steps):
+            _, _, term, trunc, _ = env.step(rng, np.zeros((1, env.N, 3)))
+            umin = min(umin, float(env.sim.nu[0, :, 0].min()))
+            if term[0] or trunc[0]:
+                failed = bool(term[0])
+                break
+        out[name] = (umin, failed)
+    assert out["tuned"][1] and out["tuned"][0] < -1.0
+    assert not out["guarded"][1] and out["guarded"][0] > 0.0

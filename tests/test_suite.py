@@ -36,6 +36,15 @@ def test_heldout_v1_is_heldout_v0_with_the_mixed_v1_tuned_gains():
     assert tuned["distribution"] == "mixed_v1" and tuned["gains"]["pitch_guard_deg"] > 0
 
 
+def test_heldout_v2_is_heldout_v1_with_the_guarded_tuned_law():
+    v1, v2 = load_suite("heldout_v1"), load_suite("heldout_v2")
+    key = [(e.scenario.name, e.kind, tuple(e.seeds)) for e in v1.entries()]
+    assert [(e.scenario.name, e.kind, tuple(e.seeds)) for e in v2.entries()] == key
+    with open(v1.tuned_path()) as f1, open(v2.tuned_path()) as f2:
+        g1, g2 = json.load(f1)["gains"], json.load(f2)["gains"]
+    assert g2 == dict(g1, surge_guard_mps=0.5)  # same gains, the surge guard added
+
+
 def test_heldout_v0_covers_bundled_and_heldout_draws():
     suite = load_suite("heldout_v0")
     assert set(suite.bundled) == set(list_scenarios())
