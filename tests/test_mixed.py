@@ -285,3 +285,20 @@ def test_train_mixed_writes_a_loadable_gated_agent(tmp_path):
         g = gains_from_json(sc, info["base_gains"])
         m = run_episodes(sc, cfg["eval"]["episode_seeds"], policy, gains=g)
         assert m["mean_cost"] == pytest.approx(rec["mean_cost"], rel=1e-9)
+
+
+def test_base_gains_resolution_order():
+    from uuv_marl.rl import agent_files as AF
+    from uuv_marl.rl.train import load_hyperparams
+    from uuv_marl.rl.train_mixed import resolve_base_gains
+
+    assert resolve_base_gains("x/cli.json", "mixed_v1_guards", "mixed_v1") == "x/cli.json"
+    bundled = resolve_base_gains(None, "mixed_v1_guards", "mixed_v1")
+    assert bundled == str(AF.bundled_tuned_file("mixed_v1_guards"))
+    assert Path(bundled).exists()
+    assert resolve_base_gains(None, "some/file.json", "mixed_v1") == "some/file.json"
+    assert resolve_base_gains(None, None, "mixed_v1") == str(AF.bundled_tuned_file("mixed_v1"))
+    assert resolve_base_gains(None, None, None) is None
+    # the shipped generalist's block names the guarded law
+    hp = load_hyperparams(str(AF.hyperparams_file("ppo")), "mixed_v1")
+    assert resolve_base_gains(None, hp.get("base_gains"), "mixed_v1") == bundled

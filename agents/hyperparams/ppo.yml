@@ -60,20 +60,28 @@ mixed_v0:
   max_wall_s: 2900
 
 # `uuv-marl train --distribution mixed_v1`: the generalist of round 2 (agents/generalist).
-# Same design as mixed_v0; base law = agents/tuned/mixed_v1.json (tuned with the pitch guard
-# on); pitch-moment residual at a quarter of tau_max (axis_scale; with the full authority
-# three runs flipped vehicles within 2 s on selection draws: agents/generalist/README.md);
-# 20 selection draws; 3 runs side by side on the 2 cores (~8k steps/s each).
+# Same design as mixed_v0, plus three safety layers that do not depend on the policy:
+# - base law = agents/tuned/mixed_v1_guards.json: the mixed_v1 tuned gains with the law's
+#   pitch guard and surge guard on (docs/controller.md);
+# - pitch-moment residual at a quarter of tau_max (axis_scale; with the full authority
+#   three runs flipped vehicles within 2 s on selection draws);
+# - the gate's state envelope (du_*: no braking residual below u - v_D = -0.5 .. -1 m/s;
+#   rate_*: no rotation-increasing moment above |q|, |r| = 0.6 .. 0.8 rad/s; the law's own
+#   rates stay below ~0.7 rad/s on the suite).
+# 40 selection draws; 3 runs side by side on the 2 cores (~8k steps/s each, ~20 min).
+# `base_gains` without ".json" names a bundled agents/tuned/<name>.json.
 mixed_v1:
-  n_timesteps: 20000000  # sets the learning-rate decay; max_wall_s is a safety stop
-  gate: {e0_m: 2.0, phi0_rad: 0.5, power: 2.0, filter_steps: 200.0, axis_scale: [1.0, 0.25, 1.0]}
+  n_timesteps: 10000000  # sets the learning-rate decay; max_wall_s is a safety stop
+  base_gains: mixed_v1_guards
+  gate: {e0_m: 2.0, phi0_rad: 0.5, power: 2.0, filter_steps: 200.0, axis_scale: [1.0, 0.25, 1.0],
+         du_start_mps: 0.5, du_stop_mps: 1.0, rate_start_radps: 0.6, rate_stop_radps: 0.8}
   abs_error_weight: 0.5
   slot_vehicles: [2, 3, 4, 5, 6, 7, 8]
   slot_repeats: 4
   n_steps: 128
   batch_size: 2560
-  select_scenarios: 20
+  select_scenarios: 40
   select_episodes: 2
-  eval_freq: 1500000
-  checkpoint_freq: 1500000
+  eval_freq: 1000000
+  checkpoint_freq: 1000000
   max_wall_s: 3300

@@ -42,6 +42,22 @@ MIXED_KEYS = (
 )
 
 
+def resolve_base_gains(
+    cli: str | None, hp_value: str | None, distribution: str | None
+) -> str | None:
+    """The base-gains file: ``--base-gains`` if given, else the hyperparameter block's
+    ``base_gains`` (a path, or without ".json" the name of a bundled agents/tuned/<name>.json),
+    else the distribution's bundled tuned gains (package data, never the cwd)."""
+    if cli:
+        return cli
+    if hp_value:
+        hp_value = str(hp_value)
+        return hp_value if hp_value.endswith(".json") else str(AF.bundled_tuned_file(hp_value))
+    if distribution is not None:
+        return str(AF.bundled_tuned_file(distribution))
+    return None
+
+
 def _load_dist(name: str):
     from uuv_marl.distribution import SEED_RANGES, load_distribution
 
@@ -280,10 +296,7 @@ def train_mixed(
     slot_vehicles = list(hp.get("slot_vehicles", [2, 3, 4, 5, 6, 7, 8])) * int(
         hp.get("slot_repeats", 1)
     )
-    base_gains = base_gains or hp.get("base_gains")
-    if base_gains is None and distribution is not None:
-        # the bundled tuned gains of the distribution (package data, never the cwd)
-        base_gains = str(AF.bundled_tuned_file(dist.name))
+    base_gains = resolve_base_gains(base_gains, hp.get("base_gains"), dist.name if dist else None)
     gains_data = None
     if base_gains:
         if not os.path.exists(base_gains):
