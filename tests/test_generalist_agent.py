@@ -1,7 +1,7 @@
-"""The shipped generalist (agents/generalist) re-measured on the heldout_v1 suite.
+"""The shipped generalist (agents/generalist) re-measured on the heldout_v2 suite.
 
-Re-runs ``uuv-marl evaluate --agent agents/generalist --suite heldout_v1`` with the code on
-this branch, checks it reproduces the committed report (agents/generalist/eval_heldout_v1.json)
+Re-runs ``uuv-marl evaluate --agent agents/generalist --suite heldout_v2`` with the code on
+this branch, checks it reproduces the committed report (agents/generalist/eval_heldout_v2.json)
 and checks the issue-12 targets on the fresh numbers.  Targets the shipped agent does not
 reach are strict xfails (see agents/generalist/README.md): they fail loudly if the agent
 starts meeting them, so the README's claims stay true.
@@ -16,7 +16,7 @@ from uuv_marl.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 AGENT = ROOT / "agents" / "generalist"
-REPORT = AGENT / "eval_heldout_v1.json"
+REPORT = AGENT / "eval_heldout_v2.json"
 
 pytestmark = pytest.mark.slow
 
@@ -28,8 +28,8 @@ MET = {k for k, v in (COMMITTED or {}).get("summary", {}).get("met", {}).items()
 
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory):
-    path = tmp_path_factory.mktemp("suite") / "eval_heldout_v1.json"
-    args = ["evaluate", "--agent", str(AGENT), "--suite", "heldout_v1", "--json", str(path)]
+    path = tmp_path_factory.mktemp("suite") / "eval_heldout_v2.json"
+    args = ["evaluate", "--agent", str(AGENT), "--suite", "heldout_v2", "--json", str(path)]
     assert main([*args, "--no-progress"]) == 0
     return json.loads(path.read_text())
 
@@ -47,8 +47,11 @@ def test_committed_report_reproduces(fresh):
                 else:
                     assert got == pytest.approx(want, rel=1e-9), (name, pol, key)
     assert fresh["agents"]["residual"]["kind"] == "gated_residual"
-    assert fresh["tuned_file"].endswith("agents/tuned/mixed_v1.json")
-    assert fresh["agents"]["residual"]["gate"]["axis_scale"] == [1.0, 0.25, 1.0]
+    assert fresh["tuned_file"].endswith("agents/tuned/mixed_v1_guards.json")
+    gate = fresh["agents"]["residual"]["gate"]
+    assert gate["axis_scale"] == [1.0, 0.25, 1.0]
+    assert (gate["du_start_mps"], gate["du_stop_mps"]) == (0.5, 1.0)
+    assert (gate["rate_start_radps"], gate["rate_stop_radps"]) == (0.6, 0.8)
 
 
 TARGET_KEYS = [

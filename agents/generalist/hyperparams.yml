@@ -1,4 +1,4 @@
-# The default + mixed_v1 blocks of agents/hyperparams/ppo.yml used for this agent.
+# The default + mixed_v1 blocks of agents/hyperparams/ppo.yml used to train this agent.
 default:
   policy: MlpPolicy
   n_timesteps: 2000000
@@ -37,7 +37,8 @@ default:
       - 128
       - 128
 mixed_v1:
-  n_timesteps: 20000000
+  n_timesteps: 10000000
+  base_gains: mixed_v1_guards
   gate:
     e0_m: 2.0
     phi0_rad: 0.5
@@ -47,6 +48,10 @@ mixed_v1:
     - 1.0
     - 0.25
     - 1.0
+    du_start_mps: 0.5
+    du_stop_mps: 1.0
+    rate_start_radps: 0.6
+    rate_stop_radps: 0.8
   abs_error_weight: 0.5
   slot_vehicles:
   - 2
@@ -59,8 +64,8 @@ mixed_v1:
   slot_repeats: 4
   n_steps: 128
   batch_size: 2560
-  select_scenarios: 20
+  select_scenarios: 40
   select_episodes: 2
-  eval_freq: 1500000
-  checkpoint_freq: 1500000
+  eval_freq: 1000000
+  checkpoint_freq: 1000000
   max_wall_s: 3300
