@@ -37,8 +37,11 @@ def ray_tmp(monkeypatch):
 def test_rejects_sb3_only_options(tmp_path, capsys):
     rc = main(["train", "--backend", "rllib", "--algo", "sac", "--out", str(tmp_path / "a")])
     assert rc == 2 and "--algo sac" in capsys.readouterr().err
-    rc = main(["train", "--backend", "rllib", "--num-env-runners", "-1", "--out", str(tmp_path)])
-    assert rc == 2 and "--num-env-runners" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # argparse range check (uuv_marl.cli_types)
+        main(["train", "--backend", "rllib", "--num-env-runners", "-1", "--out", str(tmp_path)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--num-env-runners" in err and ">= 0" in err
     with pytest.raises(ValueError, match="per_agent"):
         R.build_config("paper_v0", path="batched", per_agent=True)
 
@@ -106,3 +109,41 @@ def test_train_then_evaluate(tmp_path, ray_tmp, per_agent, capsys):
     obs = np.random.default_rng(1).uniform(-2, 2, (10, 29)).astype(np.float32)
     a = fn(obs)
     assert a.shape == (10, 3) and np.abs(a).max() <= 1.0
+
+
+@pytest.mark.slow
+def test_train_joins_a_running_cluster(tmp_path, capsys):
+    """``ray start --head`` on 127.0.0.1 (as on a cluster's head node), then
+    ``uuv-marl train --backend rllib --address HOST:PORT --num-env-runners 1`` joins it,
+    trains on a remote env runner, and leaves the cluster running; ``ray stop`` ends it."""
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    root = tempfile.mkdtemp(prefix="uuvc", dir="/tmp")
+    ray_bin = os.path.join(os.path.dirname(sys.executable), "ray")
+    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
+    start = [ray_bin, "start", "--head", "--node-ip-address", "127.0.0.1", "--port", str(port),
+             "--num-cpus", "2", "--include-dashboard", "false", "--temp-dir", root,
+             "--disable-usage-stats"]  # fmt: skip
+    subprocess.run(start, check=True, env=env, capture_output=True, timeout=120)
+    try:
+        out = tmp_path / "agent"
+        argv = ["train", "--backend", "rllib", *SHORT, "--timesteps", "1000", "--out", str(out),
+                "--address", f"127.0.0.1:{port}", "--num-env-runners", "1"]  # fmt: skip
+        assert main(argv) == 0
+        assert "trained" in capsys.readouterr().out
+        assert not ray.is_initialized()  # the driver disconnected ...
+        cfg = json.loads((out / "config.json").read_text())
+        assert cfg["timesteps"] >= 1000 and cfg["num_env_runners"] == 1
+        status = subprocess.run([ray_bin, "status", "--address", f"127.0.0.1:{port}"],
+                                env=env, capture_output=True, text=True, timeout=60)  # fmt: skip
+        assert status.returncode == 0  # ... and the cluster it joined is still up
+        fn, _ = R.load_agent(str(out), cfg)
+        assert fn(np.zeros((5, 29), np.float32)).shape == (5, 3)
+    finally:
+        subprocess.run([ray_bin, "stop", "--force"], env=env, capture_output=True, timeout=120)
+        shutil.rmtree(root, ignore_errors=True)
