@@ -4,7 +4,9 @@ mixed_v1, the surge guard keeps the law from braking a vehicle backwards."""
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -122,13 +124,11 @@ def test_surge_guard_keeps_the_tuned_law_from_braking_backwards():
     """Held-out draw 900018 of mixed_v0, episode seed 1008: the mixed_v1 tuned law (total-
     speed law (26)) brakes one vehicle to u ~ -4 m/s and the episode fails; with the surge
     guard at 0.5 m/s the surge stays positive and the episode survives."""
-    import json
-
     from uuv_marl.envs.batch import BatchEnv
     from uuv_marl.rl.episodes import STEP_SALT
     from uuv_marl.rl.tune import gains_from_json
 
-    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[1]
     tuned = json.loads((root / "agents/tuned/mixed_v1.json").read_text())
     guarded = json.loads((root / "agents/tuned/mixed_v1_guards.json").read_text())
     assert guarded["gains"] == dict(tuned["gains"], surge_guard_mps=0.5)
