@@ -103,30 +103,22 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     ``surge_guard_thrust``, default τ_max of T_x)."""
     from uuv_marl.control import layout as L
     from uuv_marl.residual import TAU_MAX
+    from uuv_marl.validators import _num
 
     G = L.pack_gains(scenario).copy()
     if g.get("pitch_guard_deg") is not None:
-        th, w = float(g["pitch_guard_deg"]), float(g.get("pitch_guard_width_deg", GUARD_WIDTH_DEG))
-        m = float(g.get("pitch_guard_moment", TAU_MAX[1]))
-        if not (0.0 < th < 90.0):
-            raise ValueError(f"pitch_guard_deg must be in (0, 90), got {th:g}")
-        if not (w > 0.0 and np.isfinite(w)):
-            raise ValueError(f"pitch_guard_width_deg must be a finite number > 0, got {w:g}")
-        if not (m >= 0.0 and np.isfinite(m)):
-            raise ValueError(f"pitch_guard_moment must be a finite number >= 0, got {m:g}")
+        th = _num(g["pitch_guard_deg"], "pitch_guard_deg", gt=0.0, lt=90.0)
+        w = _num(g.get("pitch_guard_width_deg", GUARD_WIDTH_DEG), "pitch_guard_width_deg", gt=0.0)
+        m = _num(g.get("pitch_guard_moment", TAU_MAX[1]), "pitch_guard_moment", ge=0.0)
         G[:, L.PG_TH] = math.radians(th)
         G[:, L.PG_W] = math.radians(w)
         G[:, L.PG_M] = m
     if g.get("surge_guard_mps") is not None:
-        u0 = float(g["surge_guard_mps"])
-        w = float(g.get("surge_guard_width_mps", SURGE_GUARD_WIDTH_MPS))
-        t = float(g.get("surge_guard_thrust", TAU_MAX[0]))
-        if not (np.isfinite(u0) and 0.0 <= u0 <= 10.0):
-            raise ValueError(f"surge_guard_mps must be in [0, 10] m/s, got {u0:g}")
-        if not (w > 0.0 and np.isfinite(w)):
-            raise ValueError(f"surge_guard_width_mps must be a finite number > 0, got {w:g}")
-        if not (t >= 0.0 and np.isfinite(t)):
-            raise ValueError(f"surge_guard_thrust must be a finite number >= 0, got {t:g}")
+        u0 = _num(g["surge_guard_mps"], "surge_guard_mps", ge=0.0, le=10.0)
+        w = _num(
+            g.get("surge_guard_width_mps", SURGE_GUARD_WIDTH_MPS), "surge_guard_width_mps", gt=0.0
+        )
+        t = _num(g.get("surge_guard_thrust", TAU_MAX[0]), "surge_guard_thrust", ge=0.0)
         G[:, L.SG_U] = u0
         G[:, L.SG_W] = w
         G[:, L.SG_T] = t
