@@ -10,6 +10,7 @@ pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
 
+from uuv_marl.rl.episodes import run_episodes  # noqa: E402
 from uuv_marl.rl.gated import (  # noqa: E402
     FEATURE_DIM,
     GateConfig,
@@ -17,7 +18,13 @@ from uuv_marl.rl.gated import (  # noqa: E402
     GatedResidualWrapper,
     gate,
 )
-from uuv_marl.rl.mixed_vec_env import MixedVecEnv, ScenarioListSource  # noqa: E402
+from uuv_marl.rl.mixed_vec_env import (  # noqa: E402
+    NORM_COST,
+    MixedVecEnv,
+    ScenarioListSource,
+    base_law_cost,
+)
+from uuv_marl.scenario import load_scenario  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ["paper_v0", "paper_disturbed_v0", "helix3_v0", "lawnmower4_v0", "line8_v0"]
@@ -112,6 +119,35 @@ def test_abs_error_shaping_lowers_reward_by_true_errors():
     err = np.concatenate([np.abs(e.extra[0, :, 3]) + np.abs(e.extra[0, :, 4]) for e in b.slots])
     assert np.allclose(ra - rb, 2.0 * err, rtol=1e-5, atol=1e-4)
     assert (err > 0).all()
+
+
+def test_base_cost_normalization_scales_each_slots_reward_by_its_base_law_cost():
+    off, on = _env(seed=3), _env(seed=3, base_cost_normalization=True)
+    o_off, r_off = _rollout(off, 30)
+    o_on, r_on = _rollout(on, 30)
+    # the base-law episodes never touch the VecEnv's generator: same trajectories
+    assert np.array_equal(o_off, o_on)
+    assert off.slot_base_cost == [None] * 5
+    costs = {}
+    for k, env in enumerate(on.slots):
+        c = on.slot_base_cost[k]
+        assert np.isfinite(c) and c > 0
+        costs[env.scenario.name] = c
+        rows = slice(on.offsets[k], on.offsets[k + 1])
+        want = r_off[:, rows].astype(np.float64) * (NORM_COST / c)
+        np.testing.assert_allclose(r_on[:, rows], want, rtol=1e-6)
+    # a cheap and an expensive scenario: their rewards are brought to one scale
+    assert max(costs.values()) / min(costs.values()) > 10
+    assert on.describe()["base_cost_normalization"] is True
+
+
+def test_base_law_cost_is_the_analytic_laws_episode_cost():
+    sc = load_scenario("paper_v0")  # deterministic: the episode seeds do not matter
+    assert base_law_cost(sc, 7) == pytest.approx(run_episodes(sc, [1])["mean_cost"], rel=1e-12)
+    sd = load_scenario("paper_disturbed_v0")
+    c7 = base_law_cost(sd, 7)
+    assert c7 == base_law_cost(sd, 7)
+    assert c7 != base_law_cost(sd, 8)
 
 
 def test_sb3_wrappers_accept_it():

@@ -107,3 +107,36 @@ def test_failure_weight_and_pitch_guard_are_recorded_and_checked_on_resume(tmp_p
             main([*args, *bad, "--out", str(tmp_path / "b.json")])
         assert e.value.code == 2
         assert msg in capsys.readouterr().err
+
+
+def test_ilos_search_surge_guard_and_enqueued_start(tmp_path, capsys):
+    from uuv_marl.control import layout as L
+
+    start = tmp_path / "start.json"
+    g0 = {"k1": 3.0, "k2": 2.0, "eps1": 9.0, "eps2": 4.0, "k3": 2.5, "k4": 1.5, "K_scale": 0.5}
+    start.write_text(json.dumps({"gains": {**g0, "ilos_y": 0.3}}))
+    out = tmp_path / "g.json"
+    args = ["tune", "--distribution", "mixed_v1", "--scenarios", "2", "--episodes", "1"]
+    args += ["--budget", "3", "--duration", "2.0", "--out", str(out), "--no-progress"]
+    full = [*args, "--ilos", "--surge-guard", "0.5", "--enqueue", str(start)]
+    assert main(full) == 0
+    res = json.loads(out.read_text())
+    cands = res["candidates"]
+    # trial 0: the paper gains with the integral LOS at its lowest; trial 1: the given start
+    assert cands[0]["gains"]["ilos_y"] == pytest.approx(0.02)
+    assert {k: cands[1]["gains"][k] for k in g0} == pytest.approx(g0)
+    assert cands[1]["gains"]["ilos_y"] == pytest.approx(0.3)
+    assert cands[1]["gains"]["ilos_z"] == pytest.approx(0.02)  # missing key: lowest
+    assert all(c["gains"]["surge_guard_mps"] == 0.5 for c in cands)
+    assert {"ilos_y", "ilos_z", "surge_guard_mps"} <= set(res["gains"])
+    sc = load_distribution("mixed_v1").sample(900001)
+    G = load_tuned_gains(sc, str(out))
+    assert np.allclose(G[:, L.ILOS_Y], res["gains"]["ilos_y"]) and (G[:, L.SG_U] == 0.5).all()
+    capsys.readouterr()
+    # the stored study searched the integral LOS: resuming without --ilos is refused
+    assert main([*args, "--surge-guard", "0.5"]) == 2
+    assert "--ilos" in capsys.readouterr().err
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"gains": {"k1": 1.0}}))
+    assert main([*args, "--enqueue", str(bad), "--out", str(tmp_path / "c.json")]) == 2
+    assert "gains lack" in capsys.readouterr().err

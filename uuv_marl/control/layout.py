@@ -30,11 +30,15 @@ PG_TH, PG_W, PG_M = 34, 35, 36
 # surge guard (uuv_marl.control.guard): floor u_g (m/s, -inf = off), ramp width Δu (m/s)
 # and guard thrust T_g (N)
 SG_U, SG_W, SG_T = 37, 38, 39
-NG = 40
+# integral LOS (uuv_marl.control.paper.ilos_rate): integral gains σ_y, σ_z of the lateral
+# and vertical LOS (0 = off, the paper's LOS)
+ILOS_Y, ILOS_Z = 40, 41
+NG = 42
 
 # ---- controller state C (B, N, NC)
 C_TAU, C_S, C_R1F, C_Q1F, C_VDF, C_IPSI, C_ITH, C_IU = range(8)
-NC = 8
+C_IY1, C_IZ1 = 8, 9  # integral-LOS states y_int, z_int (m) of the paper law
+NC = 10
 
 # ---- diagnostics D (B, N, ND)
 D_X1, D_Y1, D_Z1, D_PSIE, D_THE, D_AY, D_AZ, D_VBARD, D_SDOT, D_R1, D_Q1 = range(11)
@@ -123,6 +127,8 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
     G[:, SG_U] = -np.inf  # surge guard off (uuv_marl.control.guard)
     G[:, SG_W] = 1.0
     G[:, SG_T] = 0.0
+    G[:, ILOS_Y] = 0.0  # integral LOS off (the paper's LOS (4)-(5))
+    G[:, ILOS_Z] = 0.0
     check_los_gains(G)
     return G
 

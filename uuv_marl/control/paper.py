@@ -57,6 +57,16 @@ def los_pitch_rate(dA, A, z1dot):
 
 
 @njit(cache=True, inline="always")
+def ilos_rate(eps, e, e_eff):
+    """Integral-LOS state rate (not in the paper; docs/controller.md, Integral LOS):
+    ẏ_int = √ε · y1 / (y_eff² + ε) with y_eff = y1 + σ y_int the error the LOS angle (4)
+    (or (5), with z1) is evaluated at.  The rate is bounded and shrinks when the *effective*
+    error is large, so the integrator does not wind up during a far-off approach (the form
+    of Børhaug, Pavlov and Pettersen's integral LOS, with the look-ahead Δ = √ε)."""
+    return math.sqrt(eps) * e / (e_eff * e_eff + eps)
+
+
+@njit(cache=True, inline="always")
 def error_rates(xd, yd, zd, dx, dy, dz, sp, sdot, c1, c2, cpf, spf, ctf, stf, x1, y1, z1):
     """Cross-track and vertical error rates (ẏ1, ż1) of the error kinematics (3), corrected
     (docs/model.md, Path frame and errors (3)): ė = R_Fᵀ(ṗ − t̂ ṡ) − ω_F × e with
@@ -194,8 +204,13 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     x1, y1, z1, psi_e, th_e, cpe, spe, cte, ste, a, b, h, cpf, spf, ctf, stf, ct, st = e
     vbar = math.sqrt(u * u + v * v + w * w)
     sdot = virtual_target_speed(vbar, cpe, cte, g[L.K5], x1)
-    dpsi, Ay, dAy = los_yaw(g[L.K1], g[L.EPS1], y1)
-    dth, Az, dAz = los_pitch(g[L.K2], g[L.EPS2], z1)
+    # integral LOS (off at σ = 0: y_eff = y1, z_eff = z1 exactly)
+    s_y = g[L.ILOS_Y]
+    s_z = g[L.ILOS_Z]
+    y_eff = y1 + s_y * c[L.C_IY1]
+    z_eff = z1 + s_z * c[L.C_IZ1]
+    dpsi, Ay, dAy = los_yaw(g[L.K1], g[L.EPS1], y_eff)
+    dth, Az, dAz = los_pitch(g[L.K2], g[L.EPS2], z_eff)
 
     m_u, m_v, m_w, m_q, m_r, m_ur, m_uq = masses(Pm)
     d_u, d_v, d_w, d_q, d_r = damping(Pm, u, v, w, q, r, th)
@@ -217,8 +232,10 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     y1dot, z1dot = error_rates(
         xd, yd, zd, pe[3], pe[4], pe[5], sp, sdot, c1, c2, cpf, spf, ctf, stf, x1, y1, z1
     )
-    dpsi_dot = los_yaw_rate(dAy, Ay, y1dot)
-    dth_dot = los_pitch_rate(dAz, Az, z1dot)
+    yi_dot = ilos_rate(g[L.EPS1], y1, y_eff)
+    zi_dot = ilos_rate(g[L.EPS2], z1, z_eff)
+    dpsi_dot = los_yaw_rate(dAy, Ay, y1dot + s_y * yi_dot)
+    dth_dot = los_pitch_rate(dAz, Az, z1dot + s_z * zi_dot)
 
     r1 = yaw_rate_law(ct, g[L.K3], psi_e, dpsi, beta_dot, c1, sdot, dpsi_dot)
     q1 = pitch_rate_law(g[L.K4], th_e, dth, c2, sdot, dth_dot, alpha_dot)
@@ -243,5 +260,9 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     c[L.C_R1F] = r1f + dt * r1f_dot
     c[L.C_Q1F] = q1f + dt * q1f_dot
     c[L.C_VDF] = vdf + dt * vdf_dot
+    if s_y != 0.0:
+        c[L.C_IY1] += dt * yi_dot
+    if s_z != 0.0:
+        c[L.C_IZ1] += dt * zi_dot
     advance_target(c, diag, dt, tau_p, sdot, c1, c2, sp, e, Ay, Az, vdf, r1, q1)
     return Tx, My, Mz

@@ -27,6 +27,20 @@ Training-only shaping
     nearly free next to the quadratic transient cost.  Neither is part of the scenario cost
     (``episode_cost_terms``), which evaluation and model selection use.
 
+Base-cost normalization (``base_cost_normalization=True``)
+    Every reward of a slot's episode (shaping included) is multiplied by
+    ``NORM_COST / C_base``, where ``C_base`` is the mean per-vehicle episode cost of the
+    slot's own analytic law (the ``base_gains`` law, zero residual) on that scenario: the
+    mean over ``BASE_COST_EPISODES`` episodes seeded from the draw's source seed
+    (:func:`base_law_cost`), cached per draw.  A positive constant per scenario leaves each
+    scenario's optimal policy unchanged; it only changes how the one shared policy weighs
+    scenarios against each other.  Without it, a scenario whose base law costs 200k
+    outweighs one that costs 600 by 300×, so the policy is free to lose 40 % on the cheap
+    one for 1 % on the expensive one.  With it, the training return of an episode is about
+    ``−NORM_COST · cost / C_base``: the same relative cost that evaluation
+    (``disturbed_cost_vs_tuned``) and model selection (``cost_vs_base``) average.
+    ``infos`` at episode end then also hold ``base_cost``.
+
 Episode End
     As :class:`~uuv_marl.rl.vec_env.UUVVecEnv` (same ``infos`` contract:
     ``terminal_observation``, ``TimeLimit.truncated``, ``episode_cost_terms``, ``failure``,
@@ -70,6 +84,37 @@ __all__ = [
 
 #: One slot per N = 2 … 8 (repeat it for more sub-environments).
 DEFAULT_SLOT_VEHICLES = (2, 3, 4, 5, 6, 7, 8)
+#: Base-cost normalization: rewards are scaled by NORM_COST / C_base (module doc).
+NORM_COST = 1.0e4
+#: Episodes of the base law per draw that C_base averages.
+BASE_COST_EPISODES = 2
+#: Salt of the base-law episodes' generators (disjoint from the training draws).
+BASE_COST_SALT = 0xBA5E
+#: C_base below this (a base law that costs nothing) counts as this.
+BASE_COST_FLOOR = 1.0
+
+
+def base_law_cost(sc: Scenario, source_seed: int, gains=None, alpha: float = 1.0) -> float:
+    """Mean per-vehicle episode cost (failure penalty included) of the analytic law with
+    ``gains`` (zero residual) on ``sc``: ``BASE_COST_EPISODES`` episodes run as one batch,
+    episode j's draws from ``default_rng([source_seed, BASE_COST_SALT, j])`` and the per-step
+    noise from ``default_rng([source_seed, BASE_COST_SALT])``.  Deterministic in its
+    arguments; it never touches the VecEnv's generator."""
+    B = BASE_COST_EPISODES
+    env = BatchEnv(sc, batch_size=B, mode="reference", alpha=alpha, gains=gains)
+    for j in range(B):
+        env.reset(np.random.default_rng([int(source_seed), BASE_COST_SALT, j]), envs=[j])
+    rng = np.random.default_rng([int(source_seed), BASE_COST_SALT])
+    alive = np.ones(B, dtype=bool)
+    cost = np.zeros(B)
+    for _ in range(env.n_steps):
+        _, reward, term, trunc, _ = env.step(rng, None)
+        cost[alive] -= reward[alive].mean(axis=1)
+        alive &= ~(term | trunc)
+        if not alive.any():
+            break
+    c = float(cost.mean())
+    return c if np.isfinite(c) else float("inf")
 
 
 class DistributionSource:
@@ -136,6 +181,7 @@ class MixedVecEnv(VecEnv):
         abs_error_weight: float = 0.0,
         overrides: dict | None = None,
         history_limit: int = 10_000,
+        base_cost_normalization: bool = False,
     ):
         slot_vehicles = [int(n) for n in slot_vehicles]
         if not slot_vehicles:
@@ -154,6 +200,8 @@ class MixedVecEnv(VecEnv):
         self.action_penalty = float(action_penalty)
         self.abs_error_weight = float(abs_error_weight)
         self.overrides = dict(overrides or {})
+        self.base_cost_normalization = bool(base_cost_normalization)
+        self._base_cost_cache: dict[tuple, float] = {}
         self.render_mode = None
         self.history_limit = int(history_limit)
         self.offsets = np.concatenate([[0], np.cumsum(slot_vehicles)]).astype(int)
@@ -168,6 +216,8 @@ class MixedVecEnv(VecEnv):
         self.n_draws = 0
         self._ep_shape = np.zeros(self.num_envs)
         self._rew = np.zeros(self.num_envs, dtype=np.float32)
+        self._scale = np.ones(self.num_envs)
+        self.slot_base_cost: list[float | None] = [None] * len(slot_vehicles)
         self._actions = np.zeros((self.num_envs, 3))
 
     # ------------------------------------------------------------------ slots
@@ -190,9 +240,18 @@ class MixedVecEnv(VecEnv):
             raise ValueError(f"scenario source returned N = {sc.n_vehicles} for a slot of N = {n}")
         if self.overrides:
             sc = sc.replace(**self.overrides)
-        self.slots[k] = BatchEnv(
-            sc, batch_size=1, mode=self.mode, alpha=self.alpha, gains=self._gains_for(sc)
-        )
+        gains = self._gains_for(sc)
+        self.slots[k] = BatchEnv(sc, batch_size=1, mode=self.mode, alpha=self.alpha, gains=gains)
+        if self.base_cost_normalization:
+            key = (sc.name, int(sseed), n)
+            c = self._base_cost_cache.get(key)
+            if c is None:
+                c = base_law_cost(sc, sseed, gains, self.alpha)
+                if len(self._base_cost_cache) < self.history_limit:
+                    self._base_cost_cache[key] = c
+            self.slot_base_cost[k] = c
+            o0, o1 = self.offsets[k], self.offsets[k + 1]
+            self._scale[o0:o1] = NORM_COST / max(c, BASE_COST_FLOOR)
         self.slot_seed[k] = sseed
         self.n_draws += 1
         if len(self.slot_history) < self.history_limit:
@@ -246,7 +305,7 @@ class MixedVecEnv(VecEnv):
                 ex = env.extra[0]
                 err = np.abs(ex[:, 3]) + np.abs(ex[:, 4])
                 shape = shape + self.abs_error_weight * np.where(np.isfinite(err), err, 0.0)
-            self._rew[o0:o1] = r - shape
+            self._rew[o0:o1] = (r - shape) * self._scale[o0:o1]
             self._ep_shape[o0:o1] += shape
             if terminated[0] or truncated[0]:
                 trunc = bool(truncated[0] and not terminated[0])
@@ -264,6 +323,8 @@ class MixedVecEnv(VecEnv):
                         "failure": causes[i],
                         "scenario": env.scenario.name,
                     }
+                    if self.base_cost_normalization:
+                        infos[o0 + i]["base_cost"] = self.slot_base_cost[k]
                 dones[o0:o1] = True
                 self._ep_shape[o0:o1] = 0.0
                 self._new_scenario(k)
@@ -322,4 +383,7 @@ class MixedVecEnv(VecEnv):
             "sub_envs": int(self.num_envs),
             "action_penalty": self.action_penalty,
             "abs_error_weight": self.abs_error_weight,
+            "base_cost_normalization": self.base_cost_normalization,
+            "norm_cost": NORM_COST if self.base_cost_normalization else None,
+            "base_cost_episodes": BASE_COST_EPISODES if self.base_cost_normalization else None,
         }

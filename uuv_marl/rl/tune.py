@@ -72,6 +72,9 @@ EPS_RANGE = (0.2, 25.0)
 FRAC_RANGE = (0.15, 1.0)
 KIN_RANGE = (0.3, 4.0)
 KSCALE_RANGE = (0.2, 3.0)
+#: integral-LOS gains σ_y, σ_z (``--ilos``; log-uniform)
+ILOS_RANGE = (0.02, 4.0)
+ILOS_NAMES = ("ilos_y", "ilos_z")
 
 
 def paper_gains(scenario) -> dict[str, float]:
@@ -91,6 +94,8 @@ def paper_gains(scenario) -> dict[str, float]:
 GUARD_WIDTH_DEG = 15.0
 #: default ramp width of the surge guard (uuv_marl.control.guard), m/s
 SURGE_GUARD_WIDTH_MPS = 0.5
+#: largest accepted integral-LOS gain σ (uuv_marl.control.paper.ilos_rate)
+ILOS_MAX = 10.0
 
 
 def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
@@ -100,7 +105,8 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     ``pitch_guard_width_deg``, default 15°; moment ``pitch_guard_moment``, default the
     residual scale τ_max of M_y).  With ``g["surge_guard_mps"]`` the surge guard is on
     at that floor (ramp ``surge_guard_width_mps``, default 0.5 m/s; thrust
-    ``surge_guard_thrust``, default τ_max of T_x)."""
+    ``surge_guard_thrust``, default τ_max of T_x).  ``g["ilos_y"]`` / ``g["ilos_z"]`` switch
+    on the integral LOS of the lateral / vertical loop with that integral gain σ."""
     from uuv_marl.control import layout as L
     from uuv_marl.residual import TAU_MAX
     from uuv_marl.validators import _num
@@ -122,6 +128,9 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
         G[:, L.SG_U] = u0
         G[:, L.SG_W] = w
         G[:, L.SG_T] = t
+    for key, col in (("ilos_y", L.ILOS_Y), ("ilos_z", L.ILOS_Z)):
+        if g.get(key) is not None:
+            G[:, col] = _num(g[key], key, ge=0.0, le=ILOS_MAX)
     G[:, L.K1] = g["k1"]
     G[:, L.K2] = g["k2"]
     G[:, L.EPS1] = g["eps1"]
@@ -165,6 +174,9 @@ def gains_from_params(p: dict[str, float], base: dict[str, float]) -> dict[str, 
     g["k3"] = float(base["k3"] * p["k3_factor"])
     g["k4"] = float(base["k4"] * p["k4_factor"])
     g["K_scale"] = float(p["K_scale"])
+    for k in ILOS_NAMES:
+        if k in p:
+            g[k] = float(p[k])
     return g
 
 
@@ -177,10 +189,13 @@ def _params_of(g: dict[str, float], base: dict[str, float]) -> dict[str, float]:
     p["k3_factor"] = g["k3"] / base["k3"]
     p["k4_factor"] = g["k4"] / base["k4"]
     p["K_scale"] = g["K_scale"]
+    for k in ILOS_NAMES:
+        if k in g:
+            p[k] = min(max(float(g[k]), ILOS_RANGE[0]), ILOS_RANGE[1])
     return p
 
 
-def _suggest(trial, base: dict[str, float]) -> dict[str, float]:
+def _suggest(trial, base: dict[str, float], search_ilos: bool = False) -> dict[str, float]:
     p = {}
     for k, e in (("k1", "eps1"), ("k2", "eps2")):
         p[f"{e}_factor"] = trial.suggest_float(f"{e}_factor", *EPS_RANGE, log=True)
@@ -188,6 +203,9 @@ def _suggest(trial, base: dict[str, float]) -> dict[str, float]:
     p["k3_factor"] = trial.suggest_float("k3_factor", *KIN_RANGE, log=True)
     p["k4_factor"] = trial.suggest_float("k4_factor", *KIN_RANGE, log=True)
     p["K_scale"] = trial.suggest_float("K_scale", *KSCALE_RANGE, log=True)
+    if search_ilos:
+        for k in ILOS_NAMES:
+            p[k] = trial.suggest_float(k, *ILOS_RANGE, log=True)
     return gains_from_params(p, base)
 
 
@@ -245,6 +263,8 @@ def tune(
     label: str | None = None,
     failure_weight: float = 0.0,
     fixed: dict[str, float] | None = None,
+    search_ilos: bool = False,
+    enqueue: list[dict[str, float]] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the Optuna search over ``units``; return the output dict (module doc).
 
@@ -255,7 +275,10 @@ def tune(
     unit (0 = the plain mean cost ratio), so that gains which fail where the paper gains do
     not are refused even when their survivors are cheap.  ``fixed`` (e.g.
     ``{"pitch_guard_deg": 45}``) is added to every trial's gains, not searched; the paper-gain
-    reference costs are computed without it."""
+    reference costs are computed without it.  ``search_ilos`` adds the integral-LOS gains
+    ``ilos_y``, ``ilos_z`` (log-uniform in ``ILOS_RANGE``) to the search.  ``enqueue``: gains
+    dicts (e.g. an earlier tune's result) run as the first trials after the paper gains of a
+    new study, so a search can start from a known good point."""
     if not (np.isfinite(failure_weight) and failure_weight >= 0.0):
         raise ValueError(f"failure_weight must be a finite number >= 0, got {failure_weight!r}")
     import optuna
@@ -290,7 +313,18 @@ def tune(
         study.set_user_attr("units", [[sc.name, seeds] for sc, seeds in units])
         study.set_user_attr("failure_weight", float(failure_weight))
         study.set_user_attr("fixed", fixed)
-        study.enqueue_trial(_params_of(base, base))
+        study.set_user_attr("search_ilos", bool(search_ilos))
+        start = dict(base, **({k: ILOS_RANGE[0] for k in ILOS_NAMES} if search_ilos else {}))
+        study.enqueue_trial(_params_of(start, base))
+        for g0 in enqueue or []:
+            g0 = dict(g0)
+            if search_ilos:
+                for k in ILOS_NAMES:
+                    g0.setdefault(k, ILOS_RANGE[0])
+            else:
+                for k in ILOS_NAMES:
+                    g0.pop(k, None)
+            study.enqueue_trial(_params_of(g0, base))
     elif study.user_attrs.get("units") != [[sc.name, seeds] for sc, seeds in units]:
         raise StudyMismatchError(
             f"storage {storage}: study {study_name!r} was run on other scenarios/seeds; "
@@ -300,6 +334,12 @@ def tune(
         raise StudyMismatchError(
             f"storage {storage}: study {study_name!r} was run with fixed gains "
             f"{study.user_attrs.get('fixed', {})}, not {fixed}; use another --storage or --study-name"
+        )
+    elif bool(study.user_attrs.get("search_ilos", False)) != bool(search_ilos):
+        raise StudyMismatchError(
+            f"storage {storage}: study {study_name!r} was run "
+            f"{'with' if study.user_attrs.get('search_ilos') else 'without'} --ilos; "
+            "use another --storage or --study-name"
         )
     elif float(study.user_attrs.get("failure_weight", 0.0)) != float(failure_weight):
         raise StudyMismatchError(
@@ -313,7 +353,7 @@ def tune(
     fixed = dict(fixed or {})
 
     def objective(trial) -> float:
-        g = dict(_suggest(trial, base), **fixed)
+        g = dict(_suggest(trial, base, search_ilos), **fixed)
         ratios, costs, fails = [], [], []
         for j, (sc, seeds) in enumerate(units):
             m = _run_unit(sc, seeds, g)
@@ -347,7 +387,7 @@ def tune(
         "name": "analytic_tuned",
         "scenario": label or units[0][0].name,
         "gains": {
-            **{k: float(g[k]) for k in GAIN_NAMES},
+            **{k: float(g[k]) for k in GAIN_NAMES + ILOS_NAMES if k in g},
             **{k: float(v) for k, v in fixed.items()},
         },
         "paper_gains": {k: float(base[k]) for k in GAIN_NAMES},
@@ -376,7 +416,9 @@ def tune(
         "n_complete": states.count("COMPLETE"),
         "search": "optuna TPESampler(n_startup_trials=8) + MedianPruner(n_startup_trials=5, "
         "n_warmup_steps=units//4), running mean cost ratio reported after each unit; "
-        "paper gains enqueued as trial 0",
+        "paper gains enqueued as trial 0"
+        + (f", then {len(enqueue)} given start point(s)" if enqueue else "")
+        + (f"; integral-LOS gains searched in {ILOS_RANGE}" if search_ilos else ""),
         "search_seed": search_seed,
         "study_name": study_name,
         "storage": storage,
@@ -442,6 +484,15 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--pitch-guard", type=float_range(gt=0.0, lt=90.0), default=None, metavar="DEG",
                    help="switch the pitch-attitude guard on at DEG degrees of pitch in every "
                    "trial (uuv_marl.control.guard; not searched; default off)")  # fmt: skip
+    p.add_argument("--surge-guard", type=float_range(ge=0.0, le=10.0), default=None,
+                   metavar="MPS", help="switch the surge guard on at MPS m/s of surge in every "
+                   "trial (uuv_marl.control.guard; not searched; default off)")  # fmt: skip
+    p.add_argument("--ilos", action="store_true",
+                   help="also search the integral-LOS gains ilos_y, ilos_z "
+                   f"(log-uniform in {ILOS_RANGE}; docs/controller.md, Integral LOS)")  # fmt: skip
+    p.add_argument("--enqueue", default=None, metavar="FILE",
+                   help="a tune JSON whose gains are tried first (after the paper gains) in a "
+                   "new study")  # fmt: skip
     p.add_argument(
         "--timeout", type=positive_float, default=None, help="stop adding trials after S s"
     )
@@ -461,6 +512,33 @@ def _storage_url(arg: str | None, out: str) -> str | None:
     if "://" in arg:
         return arg
     return "sqlite:///" + arg  # a relative path stays relative to the working directory
+
+
+def _fixed(args: argparse.Namespace) -> dict[str, float] | None:
+    """The not-searched guard settings of ``--pitch-guard`` / ``--surge-guard``."""
+    fixed = {}
+    if args.pitch_guard is not None:
+        fixed["pitch_guard_deg"] = args.pitch_guard
+    if getattr(args, "surge_guard", None) is not None:
+        fixed["surge_guard_mps"] = args.surge_guard
+    return fixed or None
+
+
+def _enqueue(path: str | None) -> list[dict[str, float]] | None:
+    """``--enqueue FILE``: the searched gains of a tune JSON (guards are ``fixed``)."""
+    if path is None:
+        return None
+    from uuv_marl.errors import CLIError
+
+    try:
+        with open(path) as f:
+            g = json.load(f)["gains"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise CLIError(f"--enqueue {path}: not a readable tune JSON with 'gains' ({exc})") from exc
+    missing = [k for k in GAIN_NAMES if k not in g]
+    if missing:
+        raise CLIError(f"--enqueue {path}: gains lack {', '.join(missing)}")
+    return [{k: float(g[k]) for k in GAIN_NAMES + ILOS_NAMES if k in g}]
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -514,7 +592,9 @@ def _run(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
             label=label,
             failure_weight=args.failure_weight,
-            fixed=None if args.pitch_guard is None else {"pitch_guard_deg": args.pitch_guard},
+            fixed=_fixed(args),
+            search_ilos=args.ilos,
+            enqueue=_enqueue(args.enqueue),
         )
     except StudyMismatchError as exc:
         raise CLIError(str(exc)) from exc
