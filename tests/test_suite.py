@@ -45,6 +45,16 @@ def test_heldout_v2_is_heldout_v1_with_the_guarded_tuned_law():
     assert g2 == dict(g1, surge_guard_mps=0.5)  # same gains, the surge guard added
 
 
+def test_heldout_v3_is_heldout_v2_with_the_integral_los_tuned_law():
+    v2, v3 = load_suite("heldout_v2"), load_suite("heldout_v3")
+    key = [(e.scenario.name, e.kind, tuple(e.seeds)) for e in v2.entries()]
+    assert [(e.scenario.name, e.kind, tuple(e.seeds)) for e in v3.entries()] == key
+    with open(v3.tuned_path()) as f:
+        g = json.load(f)["gains"]
+    assert g["ilos_y"] > 0 and g["ilos_z"] > 0
+    assert g["pitch_guard_deg"] == 45.0 and g["surge_guard_mps"] == 0.5
+
+
 def test_heldout_v0_covers_bundled_and_heldout_draws():
     suite = load_suite("heldout_v0")
     assert set(suite.bundled) == set(list_scenarios())
