@@ -79,6 +79,11 @@ COMMANDS: list[Command] = [
         "uuv_marl.rl.evaluate:add_parser",
     ),
     Command(
+        "ensemble",
+        "combine gated residual agents (train --distribution) into one averaged agent",
+        "uuv_marl.rl.gated:add_parser",
+    ),
+    Command(
         "tune", "search the analytic law's gains on training seeds", "uuv_marl.rl.tune:add_parser"
     ),
     Command(

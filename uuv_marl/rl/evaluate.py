@@ -64,7 +64,9 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
     The directory holds ``best_model.zip`` or ``model.zip``, ``vecnormalize.pkl`` (optional;
     used in eval mode) and ``config.json`` (algo, alpha, mode).  A directory whose
     ``config.json`` has ``"agent_kind": "rllib"`` is an RLlib agent (``uuv-marl train
-    --backend rllib``), loaded by :func:`uuv_marl.rl.rllib.load_agent`."""
+    --backend rllib``), loaded by :func:`uuv_marl.rl.rllib.load_agent`; one with
+    ``"kind": "ensemble"`` an ensemble of gated agents (:func:`uuv_marl.rl.gated.
+    load_ensemble_agent`)."""
 
     from uuv_marl.rl import agent_files as AF
 
@@ -76,6 +78,10 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
             from uuv_marl.rl.rllib import load_agent as load_rllib_agent
 
             return load_rllib_agent(path, c)
+        if c.get("kind") == "ensemble":  # gated agents averaged (uuv_marl.rl.gated)
+            from uuv_marl.rl.gated import load_ensemble_agent
+
+            return load_ensemble_agent(path, c)
 
     if os.path.isdir(path):
         d = path

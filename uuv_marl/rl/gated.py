@@ -80,12 +80,17 @@ __all__ = [
     "FeatureState",
     "GatedResidualWrapper",
     "GatedPolicy",
+    "EnsemblePolicy",
     "load_gated_agent",
+    "load_ensemble_agent",
+    "write_ensemble",
+    "ENSEMBLE_KIND",
     "AGENT_KIND",
     "FEATURE_DIM",
 ]
 
 AGENT_KIND = "gated_residual"
+ENSEMBLE_KIND = "ensemble"
 TIME_INDEX = 28
 FEATURE_DIM = OBS_DIM - 1 + 3 + 1
 _POS_SCALE = 10.0  # obs 0-2 are the path-frame errors ÷ 10
@@ -310,12 +315,54 @@ class GatedPolicy:
         if self.state is None or self.state.f.shape[0] != obs.shape[0]:
             self.reset(obs.shape[0])
         feat, g = self.state.transform(obs)
+        return applied_residual(obs, self.raw_action(feat), g, self.cfg, self._scale)
+
+    def raw_action(self, feat: np.ndarray) -> np.ndarray:
+        """The model's deterministic action (before clipping and gating) for features."""
         o = self.vn.normalize_obs(feat) if self.vn is not None else feat
         if self._mean is not None:
-            a = self._mean(o)
-        else:
-            a, _ = self.model.predict(o, deterministic=True)
-        return applied_residual(obs, a, g, self.cfg, self._scale)
+            return self._mean(o)
+        a, _ = self.model.predict(o, deterministic=True)
+        return a
+
+
+class EnsemblePolicy:
+    """Deterministic policy of K gated agents with one gate configuration: the mean of the
+    members' clipped deterministic actions, then gated and enveloped once
+    (:func:`applied_residual`), so the ensemble is itself a gated residual with the same
+    equilibrium.  Every member sees its own normalised features of the same observation.
+    An ensemble of one member is exactly that member.  Deep ensembles average out the
+    scenario-specific mistakes of independently trained policies (agents/generalist
+    README: each seed of the generalist loses to the tuned law on different scenarios).
+    """
+
+    def __init__(self, members: list[GatedPolicy]):
+        if not members:
+            raise ValueError("ensemble: no members")
+        cfg = members[0].cfg
+        for j, m in enumerate(members[1:], 1):
+            if m.cfg != cfg:
+                raise ValueError(
+                    f"ensemble: member {j} has another gate configuration than member 0 "
+                    f"({m.cfg.to_dict()} vs {cfg.to_dict()})"
+                )
+        self.members = members
+        self.cfg = cfg
+        self._scale = np.asarray(cfg.axis_scale, dtype=np.float64)
+        self.state: FeatureState | None = None
+
+    def reset(self, n_rows: int) -> None:
+        self.state = FeatureState(n_rows, self.cfg)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32)
+        if self.state is None or self.state.f.shape[0] != obs.shape[0]:
+            self.reset(obs.shape[0])
+        feat, g = self.state.transform(obs)
+        acc = np.zeros((obs.shape[0], 3))
+        for m in self.members:
+            acc += np.clip(m.raw_action(feat), -1.0, 1.0)
+        return applied_residual(obs, acc / len(self.members), g, self.cfg, self._scale)
 
 
 def _mean_action_fn(model):
@@ -369,3 +416,113 @@ def load_gated_agent(d: str, cfg_json: dict, zpath: str):
         "vecnormalize": vn is not None,
     }
     return GatedPolicy(model, vn, cfg), info
+
+
+def load_ensemble_agent(d: str, cfg_json: dict):
+    """(EnsemblePolicy, info) for an ensemble directory (:func:`write_ensemble`): its
+    members are gated agent directories relative to ``d``, with one gate configuration
+    and one set of base gains."""
+    from uuv_marl.rl import agent_files as AF
+
+    names = cfg_json.get("members") or []
+    if not names:
+        raise ValueError(f"{d}: ensemble config.json lists no members")
+    pols, infos = [], []
+    for name in names:
+        md = os.path.join(d, name)
+        with open(os.path.join(md, AF.CONFIG)) as f:
+            mc = json.load(f)
+        if (mc.get("agent") or {}).get("kind") != AGENT_KIND:
+            raise ValueError(f"{md}: ensemble members must be gated residual agents")
+        zips = [os.path.join(md, z) for z in (AF.BEST_MODEL, AF.MODEL)]
+        zips = [z for z in zips if os.path.exists(z)]
+        if not zips:
+            raise FileNotFoundError(f"no best_model.zip or model.zip in {md}")
+        pol, info = load_gated_agent(md, mc, zips[0])
+        pols.append(pol)
+        infos.append(info)
+    for name, info in zip(names[1:], infos[1:], strict=True):
+        if info["base_gains"] != infos[0]["base_gains"]:
+            raise ValueError(f"{d}: member {name} sits on other base gains than {names[0]}")
+    pol = EnsemblePolicy(pols)
+    info = dict(infos[0])
+    info.update(
+        kind=ENSEMBLE_KIND,
+        combine="mean of the members' clipped deterministic actions, then gate and envelope",
+        members=list(names),
+        model=[i["model"] for i in infos],
+    )
+    return pol, info
+
+
+def write_ensemble(out: str, members: list[str], copy: bool = True) -> dict:
+    """Write an ensemble agent directory ``out`` of the gated agent dirs ``members``
+    (copied into ``out/member<k>/`` with their config, models and base gains); returns its
+    config.  Refuses members that are not gated agents or that differ in gate or base gains
+    (checked by loading the result)."""
+    import shutil
+
+    from uuv_marl.rl import agent_files as AF
+
+    if not members:
+        raise ValueError("ensemble: give at least one member directory")
+    os.makedirs(out, exist_ok=True)
+    names = []
+    for k, m in enumerate(members):
+        with open(os.path.join(m, AF.CONFIG)) as f:
+            c = json.load(f)
+        if (c.get("agent") or {}).get("kind") != AGENT_KIND:
+            raise ValueError(f"{m}: not a gated residual agent (train --distribution)")
+        name = f"member{k}"
+        dst = os.path.join(out, name)
+        os.makedirs(dst, exist_ok=True)
+        for fn in (AF.CONFIG, AF.BEST_MODEL, AF.BEST_VECNORMALIZE, AF.MODEL, AF.VECNORMALIZE,
+                   AF.BASE_GAINS, AF.EVALUATIONS):  # fmt: skip
+            src = os.path.join(m, fn)
+            if os.path.exists(src):
+                shutil.copy2(src, os.path.join(dst, fn))
+        names.append(name)
+    cfg = {
+        "kind": ENSEMBLE_KIND,
+        "members": names,
+        "member_sources": [os.path.abspath(m) for m in members],
+        "combine": "mean of the members' clipped deterministic actions, then gate and envelope",
+    }
+    with open(os.path.join(out, AF.CONFIG), "w") as f:
+        json.dump(cfg, f, indent=1)
+    load_ensemble_agent(out, cfg)  # validates gate configs and base gains
+    return cfg
+
+
+def add_parser(subparsers):
+    """``uuv-marl ensemble --out DIR MEMBER_DIR ...``."""
+    import argparse
+
+    p = subparsers.add_parser(
+        "ensemble",
+        help="combine gated residual agents into one averaged agent",
+        description="Write an ensemble agent directory: the members (agent directories of "
+        "`uuv-marl train --distribution`, one gate configuration and one set of base gains) "
+        "are copied into OUT/member<k>/; the ensemble acts with the mean of the members' "
+        "clipped deterministic actions, gated once. `uuv-marl evaluate --agent OUT` loads it.",
+        epilog="example:\n  uuv-marl ensemble --out agents/generalist runs/s0 runs/s1 runs/s2\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("members", nargs="+", metavar="MEMBER_DIR", help="gated agent directories")
+    p.add_argument("--out", required=True, metavar="DIR", help="ensemble directory to write")
+    p.set_defaults(handler=_run_ensemble)
+    return p
+
+
+def _run_ensemble(args) -> int:
+    from uuv_marl.errors import CLIError
+
+    for m in args.members:
+        if not os.path.isfile(os.path.join(m, "config.json")):
+            raise CLIError(f"{m}: not an agent directory (no config.json)")
+    try:
+        cfg = write_ensemble(args.out, list(args.members))
+    except ValueError as exc:
+        raise CLIError(str(exc)) from exc
+    print(f"wrote {args.out}: ensemble of {len(cfg['members'])} members")
+    return 0

@@ -1,0 +1,115 @@
+"""Ensembles of gated residual agents (uuv_marl.rl.gated.EnsemblePolicy, uuv-marl ensemble)."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+import torch  # noqa: E402
+
+from uuv_marl.cli import main  # noqa: E402
+from uuv_marl.envs.batch import BatchEnv  # noqa: E402
+from uuv_marl.rl.evaluate import load_agent  # noqa: E402
+from uuv_marl.rl.gated import (  # noqa: E402
+    EnsemblePolicy,
+    FeatureState,
+    applied_residual,
+    write_ensemble,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+GEN = ROOT / "agents" / "generalist"
+
+
+def _member() -> Path:
+    """A gated agent directory shipped with the repo (the generalist or its first member)."""
+    m = GEN / "member0"
+    return m if m.is_dir() else GEN
+
+
+def _obs(n=12, seed=0):
+    env = BatchEnv("paper_disturbed_v0", 4, mode="residual", **{"sim.duration": 3.0})
+    env.reset(np.random.default_rng(seed))
+    rng = np.random.default_rng(seed + 1)
+    out = []
+    for _ in range(n):
+        env.step(rng, rng.uniform(-1, 1, (4, env.N, 3)))
+        out.append(env.obs.reshape(-1, env.obs.shape[-1]).astype(np.float32).copy())
+    return out
+
+
+def _shifted_copy(src: Path, dst: Path, shift: float) -> Path:
+    """A copy of agent ``src`` whose action head bias is shifted (another, different member)."""
+    shutil.copytree(src, dst)
+    pol, info = load_agent(str(dst))
+    with torch.no_grad():
+        pol.model.policy.action_net.bias += shift
+    pol.model.save(info["model"])
+    return dst
+
+
+def test_one_member_is_the_member_and_two_average(tmp_path):
+    m0 = _member()
+    m1 = _shifted_copy(m0, tmp_path / "m1", 0.3)
+    write_ensemble(str(tmp_path / "e1"), [str(m0)])
+    write_ensemble(str(tmp_path / "e2"), [str(m0), str(m1)])
+    p0, _ = load_agent(str(m0))
+    p1, _ = load_agent(str(m1))
+    e1, info1 = load_agent(str(tmp_path / "e1"))
+    e2, info2 = load_agent(str(tmp_path / "e2"))
+    assert isinstance(e2, EnsemblePolicy) and info2["kind"] == "ensemble"
+    assert info2["members"] == ["member0", "member1"] and info2["base_gains"] is not None
+    obs_seq = _obs()
+    n = obs_seq[0].shape[0]
+    for p in (p0, p1, e1, e2):
+        p.reset(n)
+    differs = False
+    for obs in obs_seq:
+        a0, a1 = p0(obs), p1(obs)
+        np.testing.assert_array_equal(e1(obs), a0)  # exactly the member
+        st = FeatureState(n, e2.cfg)
+        st.f[...] = e2.state.f
+        got = e2(obs)
+        feat, g = st.transform(obs)
+        raw = [np.clip(m.raw_action(feat), -1, 1).astype(np.float64) for m in e2.members]
+        scale = np.asarray(e2.cfg.axis_scale)
+        want = applied_residual(obs, (raw[0] + raw[1]) / 2, g, e2.cfg, scale)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+        differs |= not np.allclose(a0, a1)
+    assert differs  # the shifted member acts differently, so the average is a real test
+
+
+def test_mismatched_members_are_refused(tmp_path):
+    m0 = _member()
+    bad_gate = tmp_path / "g"
+    shutil.copytree(m0, bad_gate)
+    c = json.loads((bad_gate / "config.json").read_text())
+    c["agent"]["e0_m"] = 3.0
+    (bad_gate / "config.json").write_text(json.dumps(c))
+    with pytest.raises(ValueError, match="another gate configuration"):
+        write_ensemble(str(tmp_path / "e"), [str(m0), str(bad_gate)])
+    bad_gains = tmp_path / "b"
+    shutil.copytree(m0, bad_gains)
+    g = json.loads((bad_gains / "base_gains.json").read_text())
+    g["gains"]["k1"] = 1.0
+    (bad_gains / "base_gains.json").write_text(json.dumps(g))
+    with pytest.raises(ValueError, match="other base gains"):
+        write_ensemble(str(tmp_path / "e3"), [str(m0), str(bad_gains)])
+
+
+def test_cli_writes_an_ensemble_that_evaluate_loads(tmp_path, capsys):
+    out = tmp_path / "ens"
+    assert main(["ensemble", "--out", str(out), str(_member()), str(_member())]) == 0
+    js = tmp_path / "r.json"
+    args = ["evaluate", "--agent", str(out), "--scenario", "paper_disturbed_v0", "--episodes", "2"]
+    assert main([*args, "--duration", "5", "--json", str(js)]) == 0
+    rep = json.loads(js.read_text())
+    assert rep["residual_agent"]["kind"] == "ensemble"
+    assert np.isfinite(rep["policies"]["residual"]["mean_cost"])
+    capsys.readouterr()
+    assert main(["ensemble", "--out", str(tmp_path / "x"), str(tmp_path)]) == 2
+    assert "not an agent directory" in capsys.readouterr().err
