@@ -160,3 +160,24 @@ def test_filtered_error_gate_matches_between_training_and_evaluation():
         feat, _, _, _ = w.step_wait()
     g = gate(raw.slots[0].obs[0], cfg, w.state.f)
     assert np.allclose(feat[:, -1], g)
+
+
+@pytest.mark.parametrize(
+    "y1, h", [(0.0, 0.0), (0.4, 0.0), (0.6, 0.0), (0.8, 0.5), (1.0, 1.0), (5.0, 1.0)]
+)
+def test_steady_state_hold_zeroes_the_residual_near_the_equilibrium(y1, h):
+    # e0 = 2 m: ρ = |y1| / 2, so the hold band ρ 0.3 … 0.5 is |y1| 0.6 … 1.0 m
+    cfg = GateConfig(e0_m=2.0, hold_start=0.3, hold_stop=0.5)
+    o = _obs(n=1)
+    o[:, 1] = y1 / 10.0  # obs 0-2 are the path-frame errors ÷ 10
+    o[:, 4] = 1.0  # cos ψ_e = 1, sin ψ_e = 0 (obs 3, 4 = sin, cos)
+    o[:, 6] = 1.0
+    a = np.array([[0.3, -0.7, 1.0]])
+    np.testing.assert_allclose(envelope(o, a, cfg), np.full((1, 3), h), atol=1e-6)
+    g = gate(o, cfg)
+    scale = np.ones(3)
+    np.testing.assert_allclose(applied_residual(o, a, g, cfg, scale), a * g[:, None] * h, atol=1e-9)
+    # the gate value (a policy input) does not depend on the hold
+    np.testing.assert_array_equal(g, gate(o, GateConfig(e0_m=2.0)))
+    with pytest.raises(ValueError, match="hold_stop must be >"):
+        GateConfig(hold_start=0.5, hold_stop=0.3)

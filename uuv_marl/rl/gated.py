@@ -40,7 +40,16 @@ State envelope (policy-independent safety layer, :func:`envelope`)
       above rate_stop; components that slow the rotation are never limited.
 
     All from the observation (u − v_D, q, r).  Off when ``du_stop_mps`` / ``rate_stop_radps``
-    is 0 (the default, so agents saved without it behave as before).  Why: the round-2
+    is 0 (the default, so agents saved without it behave as before).
+
+Steady-state hold (policy-independent, in :func:`envelope`)
+    With ``hold_stop`` > 0 the whole residual is multiplied by a factor that is 0 for
+    ρ ≤ hold_start, 1 for ρ ≥ hold_stop and linear in between (ρ without the filtered-error
+    term).  Under a current the law settles at a non-zero error (a cross-track offset and
+    the crab angle in ψ_e, ρ ≈ 0.2–0.4 with the shipped gate), where the quadratic gate
+    alone still leaves a few per cent of authority, enough to shift the law's equilibrium by
+    centimetres.  With the hold the residual is exactly zero there, so the steady state is
+    the law's own; the policy input (the gate feature g) is unchanged.  Why: the round-2
     generalist's remaining failures were vehicles braked by the surge residual to u < 0, where
     the law's yaw loop is unstable, and yaw rates pushed to 2-3× the law's own maximum
     (|r| ≤ 0.7 rad/s on the suite); see ``agents/generalist/README.md``.
@@ -56,7 +65,7 @@ Version History
     v0: initial version.  Added in round 2, each with a default that keeps agents saved
     without it as they were: ``axis_scale`` (1, 1, 1); the state envelope
     (``du_*_mps``, ``rate_*_radps``, 0 = off); the filtered-error gate term
-    (``filter_m``, 0 = off).
+    (``filter_m``, 0 = off); the steady-state hold (``hold_start``/``hold_stop``, 0 = off).
 """
 
 from __future__ import annotations
@@ -113,6 +122,10 @@ class GateConfig:
     du_stop_mps: float = 0.0  # ... to u - v_D = -du_stop (m/s)
     rate_start_radps: float = 0.0  # rotation-increasing moments fade out from |q|, |r| = start
     rate_stop_radps: float = 0.0  # ... to stop (rad/s)
+    # steady-state hold (module doc); 0 = off: no residual for ρ <= hold_start, full
+    # (g) from ρ >= hold_stop
+    hold_start: float = 0.0
+    hold_stop: float = 0.0
     kind: str = AGENT_KIND
 
     def __post_init__(self):
@@ -126,7 +139,11 @@ class GateConfig:
             raise ValueError(f"gate filter_m must be a finite number >= 0, got {self.filter_m!r}")
         if not (np.isfinite(self.filter_steps) and self.filter_steps >= 1.0):
             raise ValueError(f"filter_steps must be >= 1, got {self.filter_steps!r}")
-        for a, b in (("du_start_mps", "du_stop_mps"), ("rate_start_radps", "rate_stop_radps")):
+        for a, b in (
+            ("du_start_mps", "du_stop_mps"),
+            ("rate_start_radps", "rate_stop_radps"),
+            ("hold_start", "hold_stop"),
+        ):
             lo, hi = getattr(self, a), getattr(self, b)
             if not (np.isfinite(lo) and np.isfinite(hi) and lo >= 0.0 and hi >= 0.0):
                 raise ValueError(
@@ -158,6 +175,11 @@ class GateConfig:
 def gate(obs: np.ndarray, cfg: GateConfig, filt: np.ndarray | None = None) -> np.ndarray:
     """g = min(1, ρ)^p per row of the raw (n, 29) observation (module doc); ``filt`` (n, 3)
     are the filtered errors (obs units), used when ``cfg.filter_m`` > 0."""
+    return np.minimum(_rho(obs, cfg, filt), 1.0) ** cfg.power
+
+
+def _rho(obs: np.ndarray, cfg: GateConfig, filt: np.ndarray | None = None) -> np.ndarray:
+    """The normalised error ρ of the gate (module doc)."""
     o = np.asarray(obs, dtype=np.float64)
     pos2 = np.square(o[:, 0:3] * _POS_SCALE).sum(axis=1) / cfg.e0_m**2
     if cfg.filter_m > 0.0:
@@ -167,8 +189,7 @@ def gate(obs: np.ndarray, cfg: GateConfig, filt: np.ndarray | None = None) -> np
     psi = np.arctan2(o[:, 3], o[:, 4])
     th = np.arctan2(o[:, 5], o[:, 6])
     ang2 = (psi * psi + th * th) / cfg.phi0_rad**2
-    rho = np.sqrt(pos2 + ang2)
-    return np.minimum(rho, 1.0) ** cfg.power
+    return np.sqrt(pos2 + ang2)
 
 
 def _fade(x: np.ndarray, start: float, stop: float) -> np.ndarray:
@@ -191,6 +212,9 @@ def envelope(obs: np.ndarray, a: np.ndarray, cfg: GateConfig) -> np.ndarray:
             h[:, k] = np.where(
                 faster, _fade(np.abs(w), cfg.rate_start_radps, cfg.rate_stop_radps), 1.0
             )
+    if cfg.hold_stop > 0.0:
+        # fades *in* with ρ (without the filtered-error term): 0 up to hold_start
+        h *= (1.0 - _fade(_rho(o, cfg), cfg.hold_start, cfg.hold_stop))[:, None]
     return h
 
 
@@ -200,7 +224,7 @@ def applied_residual(
     """The residual handed to the env: clip(a, ±1) · g · axis_scale · envelope (module doc)."""
     a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
     out = a * g[:, None] * scale
-    if cfg.du_stop_mps > 0.0 or cfg.rate_stop_radps > 0.0:
+    if cfg.du_stop_mps > 0.0 or cfg.rate_stop_radps > 0.0 or cfg.hold_stop > 0.0:
         out *= envelope(obs, a, cfg)
     return out
 
