@@ -113,3 +113,22 @@ def test_cli_writes_an_ensemble_that_evaluate_loads(tmp_path, capsys):
     capsys.readouterr()
     assert main(["ensemble", "--out", str(tmp_path / "x"), str(tmp_path)]) == 2
     assert "not an agent directory" in capsys.readouterr().err
+
+
+def test_output_stage_gate_settings_only(tmp_path, capsys):
+    out = tmp_path / "e"
+    cfg = write_ensemble(str(out), [str(_member())], {"hold_start": 0.3, "hold_stop": 0.5})
+    assert cfg["gate_overrides"] == {"hold_start": 0.3, "hold_stop": 0.5}
+    pol, _ = load_agent(str(out))
+    assert (pol.cfg.hold_start, pol.cfg.hold_stop) == (0.3, 0.5)
+    base, _ = load_agent(str(_member()))
+    assert pol.cfg.e0_m == base.cfg.e0_m and pol.cfg.du_stop_mps == base.cfg.du_stop_mps
+    with pytest.raises(ValueError, match="cannot be changed after training"):
+        write_ensemble(str(tmp_path / "x"), [str(_member())], {"e0_m": 3.0})
+    with pytest.raises(ValueError, match="hold_stop must be >"):
+        write_ensemble(str(tmp_path / "y"), [str(_member())], {"hold_start": 0.5, "hold_stop": 0.3})
+    args = ["ensemble", "--out", str(tmp_path / "z"), str(_member())]
+    assert main([*args, "--gate", "hold_stop"]) == 2
+    assert "KEY=NUMBER" in capsys.readouterr().err
+    assert main([*args, "--gate", "power=3"]) == 2
+    assert "cannot be changed after training" in capsys.readouterr().err

@@ -479,17 +479,39 @@ def load_ensemble_agent(d: str, cfg_json: dict):
     return pol, info
 
 
-def write_ensemble(out: str, members: list[str], copy: bool = True) -> dict:
+#: Gate settings that act only on the applied residual, not on the policy's input (the
+#: envelope and the hold): the ones ``write_ensemble(gate=...)`` may set after training.
+OUTPUT_STAGE_KEYS = (
+    "du_start_mps",
+    "du_stop_mps",
+    "rate_start_radps",
+    "rate_stop_radps",
+    "hold_start",
+    "hold_stop",
+)
+
+
+def write_ensemble(out: str, members: list[str], gate: dict | None = None) -> dict:
     """Write an ensemble agent directory ``out`` of the gated agent dirs ``members``
     (copied into ``out/member<k>/`` with their config, models and base gains); returns its
-    config.  Refuses members that are not gated agents or that differ in gate or base gains
-    (checked by loading the result)."""
+    config.  ``gate`` sets output-stage settings (:data:`OUTPUT_STAGE_KEYS`: the envelope
+    and the hold, which never change what the policy sees) in every member's gate, e.g.
+    a hold added after training; it is recorded as ``gate_overrides``.  Refuses members
+    that are not gated agents or that differ in gate or base gains (checked by loading the
+    result)."""
     import shutil
 
     from uuv_marl.rl import agent_files as AF
 
     if not members:
         raise ValueError("ensemble: give at least one member directory")
+    gate = dict(gate or {})
+    bad = sorted(set(gate) - set(OUTPUT_STAGE_KEYS))
+    if bad:
+        raise ValueError(
+            f"ensemble gate: {bad} cannot be changed after training (they change the policy's "
+            f"input); allowed: {list(OUTPUT_STAGE_KEYS)}"
+        )
     os.makedirs(out, exist_ok=True)
     names = []
     for k, m in enumerate(members):
@@ -505,12 +527,17 @@ def write_ensemble(out: str, members: list[str], copy: bool = True) -> dict:
             src = os.path.join(m, fn)
             if os.path.exists(src):
                 shutil.copy2(src, os.path.join(dst, fn))
+        if gate:
+            c["agent"] = GateConfig.from_dict({**c["agent"], **gate}).to_dict()
+            with open(os.path.join(dst, AF.CONFIG), "w") as f:
+                json.dump(c, f, indent=1)
         names.append(name)
     cfg = {
         "kind": ENSEMBLE_KIND,
         "members": names,
         "member_sources": [os.path.abspath(m) for m in members],
         "combine": "mean of the members' clipped deterministic actions, then gate and envelope",
+        "gate_overrides": gate,
     }
     with open(os.path.join(out, AF.CONFIG), "w") as f:
         json.dump(cfg, f, indent=1)
@@ -529,11 +556,15 @@ def add_parser(subparsers):
         "`uuv-marl train --distribution`, one gate configuration and one set of base gains) "
         "are copied into OUT/member<k>/; the ensemble acts with the mean of the members' "
         "clipped deterministic actions, gated once. `uuv-marl evaluate --agent OUT` loads it.",
-        epilog="example:\n  uuv-marl ensemble --out agents/generalist runs/s0 runs/s1 runs/s2\n",
+        epilog="example:\n  uuv-marl ensemble --out agents/generalist runs/s0 runs/s1 runs/s2 "
+        "--gate hold_start=0.3 --gate hold_stop=0.5\n",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("members", nargs="+", metavar="MEMBER_DIR", help="gated agent directories")
     p.add_argument("--out", required=True, metavar="DIR", help="ensemble directory to write")
+    p.add_argument("--gate", action="append", default=[], metavar="KEY=VALUE",
+                   help="set an output-stage gate setting in every member (repeatable): "
+                   + ", ".join(OUTPUT_STAGE_KEYS))  # fmt: skip
     p.set_defaults(handler=_run_ensemble)
     return p
 
@@ -544,8 +575,17 @@ def _run_ensemble(args) -> int:
     for m in args.members:
         if not os.path.isfile(os.path.join(m, "config.json")):
             raise CLIError(f"{m}: not an agent directory (no config.json)")
+    gate = {}
+    for item in args.gate:
+        key, sep, val = item.partition("=")
+        try:
+            gate[key.strip()] = float(val)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise CLIError(f"--gate: expected KEY=NUMBER, got {item!r}")
     try:
-        cfg = write_ensemble(args.out, list(args.members))
+        cfg = write_ensemble(args.out, list(args.members), gate)
     except ValueError as exc:
         raise CLIError(str(exc)) from exc
     print(f"wrote {args.out}: ensemble of {len(cfg['members'])} members")
