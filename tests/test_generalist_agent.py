@@ -1,4 +1,5 @@
-"""The shipped generalist (agents/generalist) re-measured on the heldout_v2 suite.
+"""The shipped generalist (agents/generalist, an ensemble of three gated residual policies)
+re-measured on the heldout_v2 suite.
 
 Re-runs ``uuv-marl evaluate --agent agents/generalist --suite heldout_v2`` with the code on
 this branch, checks it reproduces the committed report (agents/generalist/eval_heldout_v2.json)
@@ -46,12 +47,14 @@ def test_committed_report_reproduces(fresh):
                     assert got is None, (name, pol, key)
                 else:
                     assert got == pytest.approx(want, rel=1e-9), (name, pol, key)
-    assert fresh["agents"]["residual"]["kind"] == "gated_residual"
+    agent = fresh["agents"]["residual"]
+    assert agent["kind"] == "ensemble" and agent["members"] == ["member0", "member1", "member2"]
     assert fresh["tuned_file"].endswith("agents/tuned/mixed_v1_guards.json")
-    gate = fresh["agents"]["residual"]["gate"]
+    gate = agent["gate"]
     assert gate["axis_scale"] == [1.0, 0.25, 1.0]
     assert (gate["du_start_mps"], gate["du_stop_mps"]) == (0.5, 1.0)
     assert (gate["rate_start_radps"], gate["rate_stop_radps"]) == (0.6, 0.8)
+    assert (gate["hold_start"], gate["hold_stop"]) == (0.3, 0.5)
 
 
 TARGET_KEYS = [
