@@ -83,22 +83,25 @@ def test_one_member_is_the_member_and_two_average(tmp_path):
     assert differs  # the shifted member acts differently, so the average is a real test
 
 
-def test_mismatched_members_are_refused(tmp_path):
+def _edited_copy(src: Path, dst: Path, name: str, edit) -> Path:
+    """A copy of agent ``src`` with ``edit(d)`` applied to its JSON file ``name``."""
+    shutil.copytree(src, dst)
+    d = json.loads((dst / name).read_text())
+    edit(d)
+    (dst / name).write_text(json.dumps(d))
+    return dst
+
+
+@pytest.mark.parametrize(
+    "name, edit, msg",
+    [("config.json", lambda c: c["agent"].update(e0_m=3.0), "another gate configuration"),
+     ("base_gains.json", lambda g: g["gains"].update(k1=1.0), "other base gains")],
+)  # fmt: skip
+def test_mismatched_members_are_refused(tmp_path, name, edit, msg):
     m0 = _member()
-    bad_gate = tmp_path / "g"
-    shutil.copytree(m0, bad_gate)
-    c = json.loads((bad_gate / "config.json").read_text())
-    c["agent"]["e0_m"] = 3.0
-    (bad_gate / "config.json").write_text(json.dumps(c))
-    with pytest.raises(ValueError, match="another gate configuration"):
-        write_ensemble(str(tmp_path / "e"), [str(m0), str(bad_gate)])
-    bad_gains = tmp_path / "b"
-    shutil.copytree(m0, bad_gains)
-    g = json.loads((bad_gains / "base_gains.json").read_text())
-    g["gains"]["k1"] = 1.0
-    (bad_gains / "base_gains.json").write_text(json.dumps(g))
-    with pytest.raises(ValueError, match="other base gains"):
-        write_ensemble(str(tmp_path / "e3"), [str(m0), str(bad_gains)])
+    bad = _edited_copy(m0, tmp_path / "bad", name, edit)
+    with pytest.raises(ValueError, match=msg):
+        write_ensemble(str(tmp_path / "e"), [str(m0), str(bad)])
 
 
 def test_cli_writes_an_ensemble_that_evaluate_loads(tmp_path, capsys):

@@ -316,30 +316,47 @@ class GatedResidualWrapper(VecEnvWrapper):
         return feat, rew, dones, infos
 
 
-class GatedPolicy:
-    """Deterministic evaluation policy: raw (n, 29) obs → gated residual actions (n, 3).
+class _GatedEvaluation:
+    """Shared by the evaluation policies: the feature state, and ``__call__`` = raw (n, 29)
+    obs → features → :meth:`_action` → :func:`applied_residual`.
 
     Stateful (the error filters): ``reset(n_rows)`` starts a new batch of episodes; without
     it, the state is (re)allocated on the first call and whenever the row count changes.
     """
 
-    def __init__(self, model, vecnormalize, cfg: GateConfig):
-        self.model = model
-        self.vn = vecnormalize
+    cfg: GateConfig
+
+    def _init_gate(self, cfg: GateConfig) -> None:
         self.cfg = cfg
         self._scale = np.asarray(cfg.axis_scale, dtype=np.float64)
         self.state: FeatureState | None = None
-        self._mean = _mean_action_fn(model)
 
     def reset(self, n_rows: int) -> None:
         self.state = FeatureState(n_rows, self.cfg)
+
+    def _action(self, feat: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
         if self.state is None or self.state.f.shape[0] != obs.shape[0]:
             self.reset(obs.shape[0])
         feat, g = self.state.transform(obs)
-        return applied_residual(obs, self.raw_action(feat), g, self.cfg, self._scale)
+        return applied_residual(obs, self._action(feat), g, self.cfg, self._scale)
+
+
+class GatedPolicy(_GatedEvaluation):
+    """Deterministic evaluation policy: raw (n, 29) obs → gated residual actions (n, 3)
+    (stateful: see ``reset``)."""
+
+    def __init__(self, model, vecnormalize, cfg: GateConfig):
+        self.model = model
+        self.vn = vecnormalize
+        self._init_gate(cfg)
+        self._mean = _mean_action_fn(model)
+
+    def _action(self, feat: np.ndarray) -> np.ndarray:
+        return self.raw_action(feat)
 
     def raw_action(self, feat: np.ndarray) -> np.ndarray:
         """The model's deterministic action (before clipping and gating) for features."""
@@ -350,7 +367,7 @@ class GatedPolicy:
         return a
 
 
-class EnsemblePolicy:
+class EnsemblePolicy(_GatedEvaluation):
     """Deterministic policy of K gated agents with one gate configuration: the mean of the
     members' clipped deterministic actions, then gated and enveloped once
     (:func:`applied_residual`), so the ensemble is itself a gated residual with the same
@@ -371,22 +388,13 @@ class EnsemblePolicy:
                     f"({m.cfg.to_dict()} vs {cfg.to_dict()})"
                 )
         self.members = members
-        self.cfg = cfg
-        self._scale = np.asarray(cfg.axis_scale, dtype=np.float64)
-        self.state: FeatureState | None = None
+        self._init_gate(cfg)
 
-    def reset(self, n_rows: int) -> None:
-        self.state = FeatureState(n_rows, self.cfg)
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float32)
-        if self.state is None or self.state.f.shape[0] != obs.shape[0]:
-            self.reset(obs.shape[0])
-        feat, g = self.state.transform(obs)
-        acc = np.zeros((obs.shape[0], 3))
+    def _action(self, feat: np.ndarray) -> np.ndarray:
+        acc = np.zeros((feat.shape[0], 3))
         for m in self.members:
             acc += np.clip(m.raw_action(feat), -1.0, 1.0)
-        return applied_residual(obs, acc / len(self.members), g, self.cfg, self._scale)
+        return acc / len(self.members)
 
 
 def _mean_action_fn(model):
