@@ -41,9 +41,12 @@ def test_off_by_default_and_keys_switch_it_on():
 
 
 def test_rate_is_bounded_and_vanishes_at_zero_error():
-    assert ilos_rate.py_func(25.0, 0.0, 3.0) == 0.0
+    rate = getattr(
+        ilos_rate, "py_func", ilos_rate
+    )  # the plain function (also under NUMBA_DISABLE_JIT)
+    assert rate(25.0, 0.0, 3.0) == 0.0
     e = np.linspace(-50, 50, 2001)
-    r = np.array([ilos_rate.py_func(25.0, x, x) for x in e])
+    r = np.array([rate(25.0, x, x) for x in e])
     assert np.all(np.sign(r) == np.sign(e))
     assert np.abs(r).max() <= 0.5 + 1e-12  # √ε·y/(y²+ε) <= 1/2 at y = √ε
     assert abs(r[0]) < 0.1  # far off (50 m) the integrator barely moves
