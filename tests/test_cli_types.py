@@ -91,3 +91,22 @@ def test_bad_numeric_flag_exits_2_naming_flag_and_range(cmd, flag, bad, rng, cap
     last = capsys.readouterr().err.strip().splitlines()[-1]
     kind = "" if rng.startswith("an integer") else "a finite number "
     assert last == f"uuv-marl {cmd}: error: argument {flag}: must be {kind}{rng}, got '{bad}'"
+
+
+def test_parse_sets_nests_and_parses_yaml():
+    from uuv_marl.errors import CLIError
+
+    got = T.parse_sets(["a.b=1", "a.c=0.5", "d=[1, 2]", "e=true", "f=abc"])
+    assert got == {"a": {"b": 1, "c": 0.5}, "d": [1, 2], "e": True, "f": "abc"}
+    assert T.parse_sets([]) == {}
+    for bad in ("novalue", "=3", "k="):
+        with pytest.raises(CLIError, match=r"--gate: expected KEY=VALUE"):
+            T.parse_sets([bad], "--gate")
+    with pytest.raises(CLIError, match="--set: cannot parse"):
+        T.parse_sets(["k=[1, 2"])
+
+
+def test_single_scenario_sb3_train_refuses_set(tmp_path, capsys):
+    rc = main(["train", "--scenario", "paper_v0", "--set", "lr=1e-4", "--out", str(tmp_path)])
+    assert rc == 2
+    assert "--hyperparams FILE" in capsys.readouterr().err

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 import math
+import os
 
 import numpy as np
 import pytest
@@ -219,17 +221,20 @@ def test_seed_ranges_are_disjoint_and_checked():
         check_seeds([100_000], "train")
 
 
-# sha256 of json.dumps(scenario_to_dict(draw), sort_keys=True) over each group's draws, in seed
-# order, as computed before the path families moved into the path-kind registry (every
-# random number is drawn in the same order, so the draws are bit-identical).
-PINNED_DRAWS = {
-    ("mixed_v0", "train"): "418110567e02834980dea3a29eb3a711e101ae5ec4ff6a72feadbb13bafdbed6",
-    ("mixed_v0", "heldout"): "2c9920a186f204f1f1a2c55aa618592d2b005fbb9b0556c68e28f73f96b9ceff",
-    ("mixed_v0", "select_n3"): "4ad72f2ed39bfdf5f517544e38c27b26b19e33acefb3d28bce29f2fb676f32c4",
-    ("mixed_v1", "train"): "d56dbe4c1fcf8b96058c7e08a9847ab5775f7b7895b7ded682784040569e7ec9",
-    ("mixed_v1", "heldout"): "c47f1147bbb64a8429210d1fa22f03ec3f875539cdfdcd641ad67c8f9ac4f121",
-    ("mixed_v1", "select_n3"): "c7cb0533fdd0c4060ff570328da85641ab3dec555083a8df3686255ee3ca462c",
-}
+# The draws as computed before the path families moved into the path-kind registry (every
+# random number is drawn in the same order, so the draws are the same): each group's
+# scenario_to_dict(draw) in seed order, in tests/data/pinned_draws.json.gz.  They were
+# bit-identical to these on the machine that made them (sha256 of the JSON per group:
+# mixed_v0 train 418110567e02…, heldout 2c9920a186f2…, select_n3 4ad72f2ed39b…; mixed_v1
+# d56dbe4c1fcf…, c47f1147bbb6…, c7cb0533fdd0…).  On another CPU the last bits of some floats
+# differ: NumPy's small matrix products go through OpenBLAS, whose kernel is chosen per CPU
+# (OPENBLAS_CORETYPE=SkylakeX reproduces the digests on an AMD Zen machine, whose default
+# Haswell kernel does not).  So floats are compared to 1e-12 relative, everything else
+# exactly.
+PINNED_FILE = os.path.join(os.path.dirname(__file__), "data", "pinned_draws.json.gz")
+PINNED_GROUPS = [
+    (d, g) for d in ("mixed_v0", "mixed_v1") for g in ("train", "heldout", "select_n3")
+]
 DRAW_GROUPS = {
     "train": (range(0, 51), None),
     "heldout": (range(900_000, 900_024), None),
@@ -237,21 +242,73 @@ DRAW_GROUPS = {
 }
 
 
-@pytest.mark.parametrize("name, group", list(PINNED_DRAWS))
+def _same(a, b, where: str) -> None:
+    """a == b, floats to 1e-12 relative (bool/int/str/None/structure exactly)."""
+    if isinstance(a, float) or isinstance(b, float):
+        ok = isinstance(a, (int, float)) and isinstance(b, (int, float))
+        assert ok and not isinstance(a, bool) and not isinstance(b, bool), where
+        assert math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-12), f"{where}: {a!r} vs {b!r}"
+    elif isinstance(a, dict):
+        assert isinstance(b, dict) and sorted(a) == sorted(b), f"{where}: keys differ"
+        for k in a:
+            _same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), f"{where}: lengths differ"
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _same(x, y, f"{where}[{i}]")
+    else:
+        assert type(a) is type(b) and a == b, f"{where}: {a!r} vs {b!r}"
+
+
+@functools.cache
+def _pinned() -> dict:
+    import gzip
+    import json
+
+    with gzip.open(PINNED_FILE, "rt") as f:
+        return json.load(f)
+
+
+@pytest.mark.parametrize("name, group", PINNED_GROUPS)
 def test_draws_are_pinned(name, group):
-    import hashlib
     import json
 
     from uuv_marl.scenario import scenario_to_dict
 
     seeds, n = DRAW_GROUPS[group]
     d = load_distribution(name)
-    h = hashlib.sha256()
+    want = _pinned()[f"{name}/{group}"]
+    assert len(want) == len(seeds)
     kinds = set()
-    for s in seeds:
+    for s, ref in zip(seeds, want, strict=True):
         sc = d.sample(s, n_vehicles=n)
         kinds.add(sc.vehicles[0].path.kind)
-        h.update(json.dumps(scenario_to_dict(sc), sort_keys=True).encode())
+        got = json.loads(json.dumps(scenario_to_dict(sc)))  # tuples -> lists, as stored
+        _same(got, ref, f"{name} seed {s}")
     if group == "train":
         assert kinds == set(PATH_KINDS)  # every family's sampler is exercised
-    assert h.hexdigest() == PINNED_DRAWS[name, group]
+
+
+def test_pinned_draw_comparison_can_fail():
+    """The comparison tells a changed draw from last-bit noise."""
+    ref = _pinned()["mixed_v0/heldout"][0]
+    _same(ref, json_copy(ref), "same")
+    v = json_copy(ref)
+    v["coordination"]["v_D"] *= 1 + 1e-15  # last bits: accepted
+    _same(v, ref, "ulp")
+    for change in (
+        lambda x: x["coordination"].__setitem__("v_D", x["coordination"]["v_D"] * (1 + 1e-9)),
+        lambda x: x["vehicles"][0]["path"].__setitem__("kind", "line"),
+        lambda x: x["vehicles"].pop(),
+        lambda x: x["disturbances"]["comm"].__setitem__("delay", 1),
+    ):
+        v = json_copy(ref)
+        change(v)
+        with pytest.raises(AssertionError):
+            _same(v, ref, "changed")
+
+
+def json_copy(x):
+    import json
+
+    return json.loads(json.dumps(x))

@@ -132,6 +132,8 @@ def test_output_stage_gate_settings_only(tmp_path, capsys):
         write_ensemble(str(tmp_path / "y"), [str(_member())], {"hold_start": 0.5, "hold_stop": 0.3})
     args = ["ensemble", "--out", str(tmp_path / "z"), str(_member())]
     assert main([*args, "--gate", "hold_stop"]) == 2
-    assert "KEY=NUMBER" in capsys.readouterr().err
+    assert "--gate: expected KEY=VALUE" in capsys.readouterr().err
+    assert main([*args, "--gate", "hold_stop=abc"]) == 2
+    assert "hold_stop must be a number" in capsys.readouterr().err
     assert main([*args, "--gate", "power=3"]) == 2
     assert "cannot be changed after training" in capsys.readouterr().err

@@ -46,6 +46,30 @@ def test_rejects_sb3_only_options(tmp_path, capsys):
         R.build_config("paper_v0", path="batched", per_agent=True)
 
 
+def test_hyperparams_schedule_and_reward_scaling(tmp_path, capsys):
+    """lr_final makes RLlib's linear [[0, lr], [T, lr_final]] schedule; reward_scale /
+    reward_clip reach the vector envs; bad keys and values are refused by name."""
+    h = {"lr_final": 1e-5, "reward_scale": 0.01, "reward_clip": 100.0}
+    cfg = R.build_config("paper_v0", n_envs=1, hp=h, timesteps=30_000)
+    assert cfg.lr == [[0, 3e-4], [30_000, 1e-5]]
+    assert cfg.env_config["reward_scale"] == 0.01 and cfg.env_config["reward_clip"] == 100.0
+    env = R.make_grouped_env({**cfg.env_config, "num_envs": 1})
+    assert (env.reward_scale, env.reward_clip) == (0.01, 100.0)
+    assert R.build_config("paper_v0", n_envs=1).lr == 3e-4  # default: constant
+    with pytest.raises(ValueError, match="needs timesteps"):
+        R.build_config("paper_v0", n_envs=1, hp={"lr_final": 0.0})
+    with pytest.raises(ValueError, match="naive PettingZoo path"):
+        R.build_config("paper_v0", path="naive", hp={"reward_scale": 0.1})
+    with pytest.raises(ValueError, match=r"unknown \['bogus'\]"):
+        R.check_hyperparams({"bogus": 1})
+    with pytest.raises(ValueError, match=r"lr_final: must be a number in \[0, lr"):
+        R.check_hyperparams({"lr_final": 1e-3})
+    with pytest.raises(ValueError, match="reward_clip: must be > 0"):
+        R.check_hyperparams({"reward_clip": 0})
+    rc = main(["train", "--backend", "rllib", "--set", "bogus=1", "--out", str(tmp_path)])
+    assert rc == 2 and "--set: RLlib hyperparameters: unknown ['bogus']" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_zero_residual_at_init(ray_tmp):
     tmp = R.start_ray()

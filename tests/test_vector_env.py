@@ -91,11 +91,41 @@ def test_termination_marks_all_vehicles_of_the_env():
         ({"num_envs": True}, "num_envs"),
         ({"mode": "bogus"}, "mode"),
         ({"render_mode": "human"}, "render_mode"),
+        ({"reward_scale": 0.0}, "reward_scale: must be > 0"),
+        ({"reward_scale": float("nan")}, "reward_scale: must be finite"),
+        ({"reward_clip": -1.0}, "reward_clip: must be > 0"),
+        ({"reward_clip": "1"}, "reward_clip: expected a number"),
     ],
 )
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         VehicleVectorEnv("paper_v0", **kwargs)
+
+
+@pytest.mark.parametrize("grouped", [False, True], ids=["per_vehicle", "grouped"])
+def test_reward_scale_and_clip(grouped):
+    """reward = clip(s·r, ±c) of the unscaled env's reward, on the same trajectory (the
+    scaling touches the rewards only); episode ends (a failure's penalty) included."""
+    cls = GroupedVehicleVectorEnv if grouped else VehicleVectorEnv
+    n = 2 if grouped else 10
+    kw = {"num_envs": n, "overrides": {"sim.duration": 3.0}}
+    plain = cls("paper_disturbed_v0", **kw)
+    scaled = cls("paper_disturbed_v0", reward_scale=0.01, reward_clip=0.05, **kw)
+    o1, _ = plain.reset(seed=3)
+    o2, _ = scaled.reset(seed=3)
+    rng = np.random.default_rng(0)
+    clipped = False
+    for _ in range(80):
+        a = rng.uniform(-1, 1, plain.action_space.shape).astype(np.float32)
+        o1, r1, t1, u1, i1 = plain.step(a)
+        o2, r2, t2, u2, i2 = scaled.step(a)
+        assert np.array_equal(o1, o2) and np.array_equal(t1, t2) and np.array_equal(u1, u2)
+        v1 = i1["vehicle_reward"] if grouped else r1
+        v2 = i2["vehicle_reward"] if grouped else r2
+        want = np.clip(v1 * np.float32(0.01), -0.05, 0.05)
+        np.testing.assert_array_equal(v2, want)
+        clipped |= bool((np.abs(v1 * 0.01) > 0.05).any())
+    assert clipped  # the clip was exercised
 
 
 def test_bad_actions_and_step_before_reset():

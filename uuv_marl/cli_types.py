@@ -29,6 +29,7 @@ __all__ = [
     "nonneg_int",
     "positive_float",
     "nonneg_float",
+    "parse_sets",
 ]
 
 
@@ -77,3 +78,29 @@ nonneg_int = int_range(ge=0)
 positive_float = float_range(gt=0.0)
 #: A finite number >= 0 (weights, trail lengths).
 nonneg_float = float_range(ge=0.0)
+
+
+def parse_sets(items: list[str], flag: str = "--set") -> dict:
+    """Repeated ``KEY=VALUE`` flags (``--set``, ``--gate``) → a dict; values are parsed as
+    YAML (``3`` → 3, ``0.5`` → 0.5, ``true`` → True, ``[1, 2]`` → a list) and dotted keys
+    nest (``--set a.b=1`` → ``{"a": {"b": 1}}``).  A malformed item raises
+    :class:`~uuv_marl.errors.CLIError` naming ``flag``; which keys and values are allowed is
+    the caller's check."""
+    import yaml
+
+    from uuv_marl.errors import CLIError
+
+    out: dict = {}
+    for item in items:
+        key, sep, val = item.partition("=")
+        if not sep or not key.strip() or not val.strip():
+            raise CLIError(f"{flag}: expected KEY=VALUE, got {item!r}")
+        d = out
+        parts = key.strip().split(".")
+        for part in parts[:-1]:
+            d = d.setdefault(part, {})
+        try:
+            d[parts[-1]] = yaml.safe_load(val)
+        except yaml.YAMLError as exc:
+            raise CLIError(f"{flag}: cannot parse the value of {item!r}: {exc}") from None
+    return out

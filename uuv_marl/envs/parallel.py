@@ -295,7 +295,7 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         self._needs_reset = False
         if self._viewer is not None:
             self._viewer.reset(self.batch.sim.eta[0], 0.0)
-        o32 = obs[0].astype(np.float32)
+        o32 = obs[0]  # float32, a fresh buffer per call (BatchEnv): no copy needed
         names = self._names
         tr = self.batch.sim.tau_ref[0].tolist()
         infos = {}
@@ -315,7 +315,9 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
             arr is None
             or arr.shape != (self.n_agents, 3)
             or len(actions) != self.n_agents
-            or not math.isfinite(arr.sum())  # (may also overflow for huge finite actions)
+            # (a Python sum of the 3N floats: cheaper than a NumPy reduction; it may also
+            # overflow for huge finite actions, which the slow path then lets through)
+            or not math.isfinite(sum(arr.ravel().tolist()))
         ):
             self._bad_actions(actions)  # raises unless all is well after all
         return arr
@@ -355,7 +357,7 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         tau_ref = b.sim.tau_ref[0].copy()  # τ_ref composed with this step's action
         obs, rew, term, trunc, _ = b.step(self.np_random, arr[None])
         names = self._names
-        o32 = obs[0].astype(np.float32)
+        o32 = obs[0]  # float32, a fresh buffer per call (BatchEnv): no copy needed
         r = rew[0].tolist()
         done_t = bool(term[0])
         done_f = bool(trunc[0])
@@ -381,47 +383,50 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         observations = {}
         rewards = {}
         infos = {}
+        flat_only = self.flat_info
         for i in range(self.n_agents):
             a = names[i]
             observations[a] = o32[i]
             rewards[a] = r[i]
-            t = terms[i]
-            e = extra[i]
-            infos[a] = {
-                "reward_terms": {
-                    "cross_track": t[0],
-                    "vertical": t[1],
-                    "along_track": t[2],
-                    "heading": t[3],
-                    "pitch": t[4],
-                    "coordination": t[5],
-                    "energy": t[6],
-                    "failure": pen,
-                },
-                "tau_ref": tau_ref[i],
-                "residual": residual[i],
-                "tau": tau[i],
-                "energy_J": e[0],
-                "saturated": e[1] > 0.0,
-                "failure": fails[i],
-                "reward_cross_track": t[0],
-                "reward_vertical": t[1],
-                "reward_along_track": t[2],
-                "reward_heading": t[3],
-                "reward_pitch": t[4],
-                "reward_coordination": t[5],
-                "reward_energy": t[6],
+            ct, vt, at, hd, pt, co, en = terms[i]
+            t0, t1, t2 = tau_l[i]
+            r0, r1, r2 = tr_l[i]
+            info = {
+                "reward_cross_track": ct,
+                "reward_vertical": vt,
+                "reward_along_track": at,
+                "reward_heading": hd,
+                "reward_pitch": pt,
+                "reward_coordination": co,
+                "reward_energy": en,
                 "reward_failure": pen,
-                "tau_0": tau_l[i][0],
-                "tau_1": tau_l[i][1],
-                "tau_2": tau_l[i][2],
-                "tau_ref_0": tr_l[i][0],
-                "tau_ref_1": tr_l[i][1],
-                "tau_ref_2": tr_l[i][2],
+                "tau_0": t0,
+                "tau_1": t1,
+                "tau_2": t2,
+                "tau_ref_0": r0,
+                "tau_ref_1": r1,
+                "tau_ref_2": r2,
                 "failure_code": codes[i],
             }
-            if self.flat_info:
-                infos[a] = {k: infos[a][k] for k in FLAT_INFO_KEYS}
+            if not flat_only:
+                e = extra[i]
+                info["reward_terms"] = {
+                    "cross_track": ct,
+                    "vertical": vt,
+                    "along_track": at,
+                    "heading": hd,
+                    "pitch": pt,
+                    "coordination": co,
+                    "energy": en,
+                    "failure": pen,
+                }
+                info["tau_ref"] = tau_ref[i]
+                info["residual"] = residual[i]
+                info["tau"] = tau[i]
+                info["energy_J"] = e[0]
+                info["saturated"] = e[1] > 0.0
+                info["failure"] = fails[i]
+            infos[a] = info
         terminations = dict.fromkeys(names, done_t)
         truncations = dict.fromkeys(names, done_f)
         if done_t or done_f:

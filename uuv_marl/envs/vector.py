@@ -24,7 +24,10 @@ Spaces
 
 Rewards
     Per vehicle, the scenario's reward (:mod:`uuv_marl.envs.reward`), float32 (B·N,); a
-    failure additionally costs ``episode.failure_penalty`` per remaining step.
+    failure additionally costs ``episode.failure_penalty`` per remaining step.  With
+    ``reward_scale`` s and ``reward_clip`` c the reward is ``clip(s·r, −c, c)`` (defaults
+    1 and none: the scenario's reward as is), a fixed stand-in for a running reward
+    normaliser for clients that have none (RLlib's PPO; :mod:`uuv_marl.rl.rllib`).
 
 Episode end and autoreset
     A vehicle's episode ends with its environment's (all N sub-environments of environment
@@ -52,7 +55,8 @@ Arguments
     ``scenario`` (name, path or Scenario), ``num_envs`` (B·N sub-environments), ``mode``
     (``"residual"`` | ``"direct"`` | ``"reference"``), ``alpha``, ``controller``
     (``"paper"`` | ``"pid"``), ``gains`` (packed gains of a tuned analytic law),
-    ``overrides`` (dotted scenario overrides, e.g. ``{"sim.duration": 1.0}``).
+    ``overrides`` (dotted scenario overrides, e.g. ``{"sim.duration": 1.0}``),
+    ``reward_scale`` (> 0, default 1) and ``reward_clip`` (> 0 or None, default None).
 
 Grouped by environment
     :class:`GroupedVehicleVectorEnv` is the same simulator with one sub-environment per
@@ -73,6 +77,7 @@ from gymnasium.vector.utils import batch_space
 from uuv_marl.envs.batch import BatchEnv
 from uuv_marl.residual import MODES
 from uuv_marl.scenario import Scenario, load_scenario
+from uuv_marl.validators import _pos
 
 __all__ = ["VehicleVectorEnv", "GroupedVehicleVectorEnv", "ENV_ID", "make_vehicle_vector_env"]
 
@@ -102,6 +107,8 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
         gains: np.ndarray | None = None,
         overrides: dict | None = None,
         render_mode: str | None = None,
+        reward_scale: float = 1.0,
+        reward_clip: float | None = None,
     ):
         if render_mode is not None:
             raise ValueError(f"render_mode: VehicleVectorEnv does not render, got {render_mode!r}")
@@ -123,6 +130,8 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
                 f"num_envs: the number of vehicle sub-environments must be a positive multiple "
                 f"of the scenario's {n} vehicles ({sc.name!r}), got {num_envs!r}"
             )
+        self.reward_scale = _pos(reward_scale, "reward_scale")
+        self.reward_clip = None if reward_clip is None else _pos(reward_clip, "reward_clip")
         self.env = BatchEnv(
             sc, batch_size=int(num_envs) // n, mode=mode, alpha=alpha, controller=controller,
             gains=gains,
@@ -182,6 +191,10 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
             raise ValueError(f"actions: {self._where(bad)} has a NaN/inf action")
         _, reward, term, trunc, failure = env.step(self._rng, act)
         rew = reward.astype(np.float32).reshape(self.B, self.N)
+        if self.reward_scale != 1.0:
+            rew *= np.float32(self.reward_scale)
+        if self.reward_clip is not None:
+            np.clip(rew, -self.reward_clip, self.reward_clip, out=rew)
         term_b = term.copy()
         trunc_b = trunc & ~term
         ar = self._autoreset

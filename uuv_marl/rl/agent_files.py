@@ -37,6 +37,7 @@ __all__ = [
     "bundled_tuned_file",
     "tuned_gains_file",
     "record_tuned_gains",
+    "model_zip",
 ]
 
 # file names inside an agent directory
@@ -50,6 +51,16 @@ BASE_GAINS = "base_gains.json"
 TUNED_DIR = "tuned_gains"  # copies of the tuned gains the agent is compared with
 
 _PKG = Path(__file__).resolve().parents[1]  # .../uuv_marl
+
+
+def model_zip(d: str | os.PathLike) -> str:
+    """The model an agent directory is loaded with: ``best_model.zip`` (the best by held-out
+    eval cost) if present, else the final ``model.zip``; FileNotFoundError naming ``d``."""
+    for name in (BEST_MODEL, MODEL):
+        z = os.path.join(d, name)
+        if os.path.exists(z):
+            return z
+    raise FileNotFoundError(f"no {BEST_MODEL} or {MODEL} in {d}")
 
 
 def bundled_dir() -> Path:

@@ -85,11 +85,7 @@ def load_agent(path: str) -> tuple[PolicyFn, dict]:
 
     if os.path.isdir(path):
         d = path
-        zips = [os.path.join(d, f) for f in (AF.BEST_MODEL, AF.MODEL)]
-        zips = [z for z in zips if os.path.exists(z)]
-        if not zips:
-            raise FileNotFoundError(f"no best_model.zip or model.zip in {d}")
-        zpath = zips[0]
+        zpath = AF.model_zip(d)
     else:
         if not os.path.exists(path):
             raise FileNotFoundError(f"agent not found: {path}")

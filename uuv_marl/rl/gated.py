@@ -450,6 +450,19 @@ def load_gated_agent(d: str, cfg_json: dict, zpath: str):
     return GatedPolicy(model, vn, cfg), info
 
 
+def _member_config(md: str) -> dict:
+    """The ``config.json`` of ensemble member ``md``; ValueError unless it is a gated
+    residual agent (``uuv-marl train --distribution``)."""
+    from uuv_marl.rl import agent_files as AF
+
+    with open(os.path.join(md, AF.CONFIG)) as f:
+        c = json.load(f)
+    if (c.get("agent") or {}).get("kind") != AGENT_KIND:
+        raise ValueError(f"{md}: not a gated residual agent (train --distribution); "
+                         "ensemble members must be")  # fmt: skip
+    return c
+
+
 def load_ensemble_agent(d: str, cfg_json: dict):
     """(EnsemblePolicy, info) for an ensemble directory (:func:`write_ensemble`): its
     members are gated agent directories relative to ``d``, with one gate configuration
@@ -462,15 +475,7 @@ def load_ensemble_agent(d: str, cfg_json: dict):
     pols, infos = [], []
     for name in names:
         md = os.path.join(d, name)
-        with open(os.path.join(md, AF.CONFIG)) as f:
-            mc = json.load(f)
-        if (mc.get("agent") or {}).get("kind") != AGENT_KIND:
-            raise ValueError(f"{md}: ensemble members must be gated residual agents")
-        zips = [os.path.join(md, z) for z in (AF.BEST_MODEL, AF.MODEL)]
-        zips = [z for z in zips if os.path.exists(z)]
-        if not zips:
-            raise FileNotFoundError(f"no best_model.zip or model.zip in {md}")
-        pol, info = load_gated_agent(md, mc, zips[0])
+        pol, info = load_gated_agent(md, _member_config(md), AF.model_zip(md))
         pols.append(pol)
         infos.append(info)
     for name, info in zip(names[1:], infos[1:], strict=True):
@@ -523,10 +528,7 @@ def write_ensemble(out: str, members: list[str], gate: dict | None = None) -> di
     os.makedirs(out, exist_ok=True)
     names = []
     for k, m in enumerate(members):
-        with open(os.path.join(m, AF.CONFIG)) as f:
-            c = json.load(f)
-        if (c.get("agent") or {}).get("kind") != AGENT_KIND:
-            raise ValueError(f"{m}: not a gated residual agent (train --distribution)")
+        c = _member_config(m)
         name = f"member{k}"
         dst = os.path.join(out, name)
         os.makedirs(dst, exist_ok=True)
@@ -578,20 +580,16 @@ def add_parser(subparsers):
 
 
 def _run_ensemble(args) -> int:
+    from uuv_marl.cli_types import parse_sets
     from uuv_marl.errors import CLIError
 
     for m in args.members:
         if not os.path.isfile(os.path.join(m, "config.json")):
             raise CLIError(f"{m}: not an agent directory (no config.json)")
-    gate = {}
-    for item in args.gate:
-        key, sep, val = item.partition("=")
-        try:
-            gate[key.strip()] = float(val)
-        except ValueError:
-            sep = ""
-        if not sep:
-            raise CLIError(f"--gate: expected KEY=NUMBER, got {item!r}")
+    gate = parse_sets(args.gate, "--gate")
+    for key, val in gate.items():
+        if isinstance(val, bool) or not isinstance(val, (int, float)):
+            raise CLIError(f"--gate: {key} must be a number, got {val!r}")
     try:
         cfg = write_ensemble(args.out, list(args.members), gate)
     except ValueError as exc:

@@ -92,6 +92,13 @@ DEFAULTS: dict[str, Any] = {
     "minibatch_size": 4096,
     "num_epochs": 5,
     "lr": 3e-4,
+    # learning-rate schedule: lr_final None keeps lr constant; a number decays lr linearly
+    # to it over the run's timesteps (RLlib's [[0, lr], [T, lr_final]] schedule)
+    "lr_final": None,
+    # rewards the learner sees: clip(reward_scale * r, -reward_clip, reward_clip) (RLlib's
+    # PPO has no running reward normaliser; the failure penalty comes in one step)
+    "reward_scale": 1.0,
+    "reward_clip": None,
     "gamma": 0.99,
     "lambda_": 0.95,
     "clip_param": 0.2,
@@ -125,14 +132,23 @@ def _env_kwargs(cfg) -> dict:
     }
 
 
+def _reward_kwargs(cfg) -> dict:
+    """The vector envs' reward scaling (``reward_scale``, ``reward_clip``) of ``cfg``."""
+    return {
+        "reward_scale": float(cfg.get("reward_scale", 1.0)),
+        "reward_clip": cfg.get("reward_clip"),
+    }
+
+
 def make_batched_env(cfg):
     """RLlib env creator of :data:`BATCHED_ENV`: ``cfg["num_envs"]`` vehicle sub-envs
     (RLlib's vector entry point adds it; N, i.e. one environment, if absent)."""
     from uuv_marl.envs.vector import VehicleVectorEnv
 
     return VehicleVectorEnv(
-        num_envs=cfg.get("num_envs"), overrides=cfg.get("overrides"), **_env_kwargs(cfg)
-    )
+        num_envs=cfg.get("num_envs"), overrides=cfg.get("overrides"), **_env_kwargs(cfg),
+        **_reward_kwargs(cfg),
+    )  # fmt: skip
 
 
 def make_grouped_env(cfg):
@@ -141,8 +157,9 @@ def make_grouped_env(cfg):
     from uuv_marl.envs.vector import GroupedVehicleVectorEnv
 
     return GroupedVehicleVectorEnv(
-        num_envs=cfg.get("num_envs"), overrides=cfg.get("overrides"), **_env_kwargs(cfg)
-    )
+        num_envs=cfg.get("num_envs"), overrides=cfg.get("overrides"), **_env_kwargs(cfg),
+        **_reward_kwargs(cfg),
+    )  # fmt: skip
 
 
 def make_naive_env(cfg):
@@ -176,6 +193,27 @@ def _per_agent_mapping(agent_id, episode=None, **kwargs):
 
 
 # ---------------------------------------------------------------------------- config
+def check_hyperparams(hp: dict | None) -> dict:
+    """:data:`DEFAULTS` updated with ``hp``; ValueError naming an unknown key or a bad
+    value of the schedule / reward-scaling keys."""
+    from uuv_marl.validators import _pos
+
+    hp = dict(hp or {})
+    unknown = sorted(set(hp) - set(DEFAULTS))
+    if unknown:
+        raise ValueError(f"RLlib hyperparameters: unknown {unknown}; allowed: {sorted(DEFAULTS)}")
+    h = {**DEFAULTS, **hp}
+    _pos(h["lr"], "lr")
+    if h["lr_final"] is not None:
+        v = h["lr_final"]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= h["lr"]:
+            raise ValueError(f"lr_final: must be a number in [0, lr = {h['lr']:g}], got {v!r}")
+    h["reward_scale"] = _pos(h["reward_scale"], "reward_scale")
+    if h["reward_clip"] is not None:
+        h["reward_clip"] = _pos(h["reward_clip"], "reward_clip")
+    return h
+
+
 def build_config(
     scenario: str = "paper_disturbed_v0",
     *,
@@ -188,13 +226,15 @@ def build_config(
     overrides: dict | None = None,
     seed: int = 0,
     hp: dict | None = None,
+    timesteps: int | None = None,
 ):
     """A ``PPOConfig`` for ``path`` ``"grouped"`` (default; shared policy, one RLlib
     sub-env per environment, :mod:`uuv_marl.rl.rllib_grouped`), ``"batched"`` (shared
     policy, one RLlib sub-env per vehicle) or ``"naive"`` (RLlib's multi-agent runner over
     the PettingZoo env; shared ``"shared"`` module, or one module per vehicle with
     ``per_agent``).  The train batch is ``rollout_fragment_length`` × B × N vehicle steps
-    per env runner on every path."""
+    per env runner on every path.  ``timesteps`` (vehicle steps) is the end of the
+    learning-rate schedule when ``hp["lr_final"]`` is set.  ``hp`` keys: :data:`DEFAULTS`."""
     require_ray()
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
@@ -205,7 +245,7 @@ def build_config(
         raise ValueError(f"path: unknown {path!r}; allowed: {list(PATHS)}")
     if per_agent and path != "naive":
         raise ValueError("per_agent: per-agent policies need path='naive' (RLlib multi-agent)")
-    h = {**DEFAULTS, **(hp or {})}
+    h = check_hyperparams(hp)
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     name = sc.name if isinstance(scenario, str) else scenario
     N = sc.n_vehicles
@@ -216,6 +256,18 @@ def build_config(
         raise ValueError(f"num_env_runners: must be >= 0, got {num_env_runners}")
     register_envs()
     env_config = {"scenario": name, "mode": mode, "alpha": float(alpha), "overrides": overrides}
+    scaled = h["reward_scale"] != 1.0 or h["reward_clip"] is not None
+    if scaled and path == "naive":
+        raise ValueError(
+            "reward_scale / reward_clip: only the vector env paths ('grouped', 'batched') "
+            "scale rewards; the naive PettingZoo path gives the scenario's reward as is"
+        )
+    env_config.update(reward_scale=h["reward_scale"], reward_clip=h["reward_clip"])
+    lr: Any = float(h["lr"])
+    if h["lr_final"] is not None:
+        if timesteps is None:
+            raise ValueError("lr_final: a learning-rate schedule needs timesteps (its end)")
+        lr = [[0, lr], [int(timesteps), float(h["lr_final"])]]
     T = int(h["rollout_fragment_length"])
     runners = max(1, num_env_runners)
     cfg = PPOConfig().environment(
@@ -279,7 +331,7 @@ def build_config(
         train_batch_size_per_learner=batch,
         minibatch_size=min(int(h["minibatch_size"]), batch),
         num_epochs=int(h["num_epochs"]),
-        lr=float(h["lr"]),
+        lr=lr,
         gamma=float(h["gamma"]),
         lambda_=float(h["lambda_"]),
         clip_param=float(h["clip_param"]),
@@ -461,7 +513,7 @@ def train(
 
     if timesteps < 1:
         raise ValueError(f"timesteps: must be >= 1, got {timesteps}")
-    h = {**DEFAULTS, **(hp or {})}
+    h = check_hyperparams(hp)
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     if overrides:
         sc = sc.replace(**overrides)
@@ -487,6 +539,7 @@ def train(
             overrides=overrides,
             seed=seed,
             hp=h,
+            timesteps=timesteps,
         )
         algo = cfg.build_algo()
         module_ids = zero_init_residual(algo, float(h["log_std_init"]))
@@ -589,6 +642,7 @@ def run_cli(args) -> int:
     """``uuv-marl train --backend rllib`` (dispatched from :mod:`uuv_marl.rl.train`)."""
     import shlex
 
+    from uuv_marl.cli_types import parse_sets
     from uuv_marl.errors import CLIError
 
     sb3_only = {
@@ -616,6 +670,10 @@ def run_cli(args) -> int:
         if not args.duration > 0:
             raise CLIError(f"--duration must be > 0, got {args.duration:g}")
         overrides = {"sim.duration": float(args.duration)}
+    try:
+        hp = check_hyperparams(parse_sets(args.set))
+    except ValueError as exc:
+        raise CLIError(f"--set: {exc}") from None
     cmd = "uuv-marl " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     conf = train(
         args.scenario,
@@ -631,6 +689,7 @@ def run_cli(args) -> int:
         overrides=overrides,
         eval_freq=args.eval_freq,
         eval_episodes=args.eval_episodes,
+        hp=hp,
         command=cmd,
     )
     ev = conf["eval"]

@@ -14,7 +14,7 @@ import shlex
 import sys
 from typing import Any
 
-from uuv_marl.cli_types import nonneg_int, positive_float, positive_int
+from uuv_marl.cli_types import nonneg_int, parse_sets, positive_float, positive_int
 from uuv_marl.rl import agent_files as AF
 from uuv_marl.rl.train import load_hyperparams, train
 
@@ -105,7 +105,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="append",
         default=[],
         help="override a hyperparameter (YAML value; dotted keys for nested ones, e.g. "
-        "gate.e0_m=1.0); repeatable",
+        "gate.e0_m=1.0); repeatable. With --distribution: the keys of the hyperparameter "
+        "block; with --backend rllib: lr, lr_final, reward_scale, reward_clip, ... "
+        "(uuv_marl.rl.rllib.DEFAULTS)",
     )
     p.add_argument("--no-progress", action="store_true")
     o = p.add_argument_group(
@@ -151,6 +153,11 @@ def _run(args: argparse.Namespace) -> int:
         return _run_optimize(args)
     if args.distribution or args.scenarios:
         return _run_mixed(args)
+    if args.set:
+        raise CLIError(
+            "--set is for --distribution/--scenarios, --optimize and --backend rllib; the "
+            "single-scenario SB3 trainer takes its hyperparameters from --hyperparams FILE"
+        )
     scenario = args.scenario
     if args.duration is not None:
         from uuv_marl.scenario import load_scenario
@@ -183,25 +190,6 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_sets(items: list[str]) -> dict:
-    """``--set a.b=1`` → {"a": {"b": 1}} (values parsed as YAML)."""
-    import yaml
-
-    from uuv_marl.errors import CLIError
-
-    out: dict = {}
-    for item in items:
-        key, sep, val = item.partition("=")
-        if not sep or not key:
-            raise CLIError(f"--set: expected KEY=VALUE, got {item!r}")
-        d = out
-        parts = key.split(".")
-        for part in parts[:-1]:
-            d = d.setdefault(part, {})
-        d[parts[-1]] = yaml.safe_load(val)
-    return out
-
-
 def _run_mixed(args: argparse.Namespace) -> int:
     from uuv_marl.errors import CLIError
     from uuv_marl.rl.train_mixed import train_mixed
@@ -213,7 +201,7 @@ def _run_mixed(args: argparse.Namespace) -> int:
             raise CLIError(f"--{flag.replace('_', '-')} is not supported with --distribution")
     if args.algo != "ppo":
         raise CLIError("--distribution: only --algo ppo is supported")
-    sets = _parse_sets(args.set)
+    sets = parse_sets(args.set)
     if args.n_envs is not None:
         sets["slot_repeats"] = args.n_envs
     cmd = "uuv-marl " + " ".join(shlex.quote(a) for a in sys.argv[1:])
@@ -244,7 +232,7 @@ def _run_optimize(args: argparse.Namespace) -> int:
 
     if not args.distribution:
         raise CLIError("--optimize needs --distribution NAME")
-    sets = _parse_sets(args.set)
+    sets = parse_sets(args.set)
     if args.n_envs is not None:
         sets["slot_repeats"] = args.n_envs
     try:
