@@ -7,3 +7,30 @@ from uuv_marl.scenario import load_scenario
 def paper_scenario():
     """The paper's Section 5 scenario (envs/paper_v0.toml)."""
     return load_scenario("paper_v0")
+
+
+#: The CPU capability of the machine that wrote the committed agent reports (Intel, AVX-512).
+REPORT_CPU_CAPABILITY = "AVX512"
+#: How closely a learned policy's committed report reproduces on a CPU whose MKL takes
+#: another code path.  The networks run in float32 through torch's MKL sgemm, and MKL picks
+#: its kernels per instruction set; closed-loop episodes then amplify the last-bit
+#: differences.  Measured on an AMD EPYC (AVX2) machine against the committed reports:
+#: `agents/paper_disturbed_ppo` on paper_disturbed_v0, mean cost 73 879.7 vs 73 839.4
+#: (5.5e-4 relative; 73 916.9, 1.0e-3, with MKL_CBWR=COMPATIBLE on the same machine), on
+#: paper_v0 5e-9; `agents/generalist` on heldout_v2, at most 1.9e-3 in a mean cost and
+#: 9.3e-3 in a steady-state error (helix3_disturbed_v0, 0.0693 vs 0.0700 m), its summary
+#: keys within 6e-5.  The analytic law (numba, no torch) reproduces to 1e-9 everywhere
+#: (absolute 1e-9 m for steady-state errors of ~1e-14 m, which are round-off).
+OTHER_CPU_REL = 2e-2
+#: Absolute floor of the comparisons (steady-state errors at round-off level, ~1e-14 m).
+ABS_FLOOR = 1e-9
+
+
+@pytest.fixture(scope="session")
+def learned_policy_rel() -> float:
+    """Relative tolerance for re-measured learned-policy numbers: 1e-9 on a CPU like the one
+    that wrote the reports, :data:`OTHER_CPU_REL` on others (see there)."""
+    import torch
+
+    same = torch.backends.cpu.get_cpu_capability() == REPORT_CPU_CAPABILITY
+    return 1e-9 if same else OTHER_CPU_REL

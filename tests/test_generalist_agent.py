@@ -15,6 +15,8 @@ import pytest
 
 from uuv_marl.cli import main
 
+ABS_FLOOR = 1e-9  # m: steady-state errors at round-off level (conftest.ABS_FLOOR)
+
 ROOT = Path(__file__).resolve().parent.parent
 AGENT = ROOT / "agents" / "generalist"
 REPORT = AGENT / "eval_heldout_v2.json"
@@ -35,7 +37,7 @@ def fresh(tmp_path_factory):
     return json.loads(path.read_text())
 
 
-def test_committed_report_reproduces(fresh):
+def test_committed_report_reproduces(fresh, learned_policy_rel):
     assert COMMITTED is not None, f"missing {REPORT}"
     assert set(fresh["scenarios"]) == set(COMMITTED["scenarios"])
     keys = ("mean_cost", "failure_rate", "ss_abs_cross_track_m", "ss_abs_vertical_m")
@@ -46,7 +48,12 @@ def test_committed_report_reproduces(fresh):
                 if want is None:
                     assert got is None, (name, pol, key)
                 else:
-                    assert got == pytest.approx(want, rel=1e-9), (name, pol, key)
+                    rel = learned_policy_rel if pol == "residual" else 1e-9
+                    assert got == pytest.approx(want, rel=rel, abs=ABS_FLOOR), (name, pol, key)
+    tol = 1e-9 if learned_policy_rel <= 1e-9 else 1e-3  # the summary mixes both kinds
+    for key, want in COMMITTED["summary"].items():
+        if isinstance(want, float):
+            assert abs(fresh["summary"][key] - want) <= tol, ("summary", key)
     agent = fresh["agents"]["residual"]
     assert agent["kind"] == "ensemble" and agent["members"] == ["member0", "member1", "member2"]
     assert fresh["tuned_file"].endswith("agents/tuned/mixed_v1_guards.json")

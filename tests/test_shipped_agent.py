@@ -30,11 +30,14 @@ def fresh(tmp_path_factory):
 
 
 @pytest.mark.parametrize("sc", ["paper_disturbed_v0", "paper_v0"])
-def test_committed_reports_reproduce(fresh, sc):
+def test_committed_reports_reproduce(fresh, sc, learned_policy_rel):
     committed = json.loads((AGENT / f"eval_{sc}.json").read_text())["policies"]
     for name, pol in committed.items():
+        # the analytic rows to 1e-9 everywhere; the network's to 1e-9 on a CPU like the
+        # reports' and within conftest.OTHER_CPU_REL elsewhere (float32 MKL kernels)
+        rel = learned_policy_rel if name == "residual" else 1e-9
         for key in ("mean_cost", "rms_cross_track_m", "rms_vertical_m", "failure_rate"):
-            assert fresh[sc][name][key] == pytest.approx(pol[key], rel=1e-9), (name, key)
+            assert fresh[sc][name][key] == pytest.approx(pol[key], rel=rel), (name, key)
 
 
 def test_disturbed_targets(fresh):
