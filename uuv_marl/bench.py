@@ -16,6 +16,10 @@ Keys of the JSON report (``--json OUT``):
   sizes, and ``ratio_vs_rk4_ceiling`` {B: batched / ceiling}.  The two are timed in
   alternating repeats (VecEnv, RK4, VecEnv, ...) and the ratio is the median of the
   per-pair ratios, so a drift of the machine's speed cancels;
+- ``serial_noalias_gain`` (full runs only, null with ``--quick``): speed of the
+  simulator's serial step twin, whose array arguments are compiled ``noalias``
+  (:mod:`uuv_marl.kernel`), over the same kernel compiled without it, 16 environments of
+  paper_v0, alternating repeats, median of the per-pair ratios;
 - ``ppo_env_share``: fraction of SB3 PPO ``learn()`` wall time spent in the VecEnv
   (``reset`` + ``step_async`` + ``step_wait``) on paper_disturbed_v0 with the project's
   PPO hyperparameters (``agents/hyperparams/ppo.yml``), for a short run (two rollouts and
@@ -69,6 +73,8 @@ VMAS_ENVS = 4096
 QUICK_VMAS_ENVS = 16
 N_AGENTS = 5
 RLLIB_ENVS = 16
+#: environments of the serial twin's noalias measurement (below PARALLEL_MIN_BATCH)
+NOALIAS_ENVS = 16
 #: the same B as the full run: with a handful of envs RLlib's fixed per-step cost (module
 #: call, connector pipelines) dominates both paths and the ratio measures latency instead
 QUICK_RLLIB_ENVS = RLLIB_ENVS
@@ -194,6 +200,47 @@ def bench_parallel_env(repeats: int, min_time: float) -> list[float]:
     for k in range(200):  # warm-up (compilation / cache loading)
         step(k)
     return _rate(step, 1.0, repeats, min_time)
+
+
+def bench_noalias_gain(B: int, repeats: int, min_time: float) -> list[float]:
+    """Per-pair speed ratio of the simulator's serial step twin (noalias array arguments,
+    :mod:`uuv_marl.kernel`) over the same kernel compiled without noalias, ``B``
+    environments of paper_v0, alternating repeats on one simulator.  The comparison
+    kernel is compiled on first use (its own cache files)."""
+    import numpy as np
+
+    from uuv_marl import kernel as K
+    from uuv_marl.scenario import load_scenario
+    from uuv_marl.sim import BatchSim
+
+    plain = K.compile_step(K.no_outputs, "step_aliasing", noalias=False)[1]
+    sim = BatchSim(load_scenario("paper_v0"), batch_size=B)
+    rng = np.random.default_rng(0)
+    sim.reset(rng)
+    # both twins behind the simulator's public step(): outputs stages that only swap the
+    # kernel (no_outputs does nothing); B is below the parallel threshold for both
+    stages = [
+        K.StepOutputs((ser, ser), K.NO_OUTPUTS.arrays, K.NO_OUTPUTS.ends, K.NO_OUTPUTS.config)
+        for ser in (K.STEP[1], plain)
+    ]
+
+    def runner(stage):
+        def step(k):
+            if k and k % 1000 == 0:
+                sim.reset(rng)
+            sim.step(rng, None, "reference", stage)
+
+        return step
+
+    for st in stages:  # warm-up (compilation / cache loading)
+        for k in range(50):
+            runner(st)(k)
+    gains = []
+    for _ in range(repeats):
+        fast = _rate(runner(stages[0]), B, 1, min_time)[0]
+        slow = _rate(runner(stages[1]), B, 1, min_time)[0]
+        gains.append(fast / slow)
+    return gains
 
 
 def _batched_step(B: int):
@@ -569,6 +616,15 @@ def run_bench(quick: bool = False, repeats: int | None = None) -> dict[str, Any]
             f"(ratio {sq['median']:.2f}, pairs {sq['min']:.2f}-{sq['max']:.2f})"
         )
 
+    if not quick:  # compiles a second serial kernel on first use: full runs only
+        _log(f"serial twin: noalias vs plain compilation, {NOALIAS_ENVS} envs ...")
+        sn = _stats(bench_noalias_gain(NOALIAS_ENVS, R, t_rep))
+        rep["serial_noalias_gain"] = sn["median"]
+        spread["serial_noalias_gain"] = sn
+        _log(f"  {sn['median']:.3f}x (pairs {sn['min']:.3f}-{sn['max']:.3f})")
+    else:
+        rep["serial_noalias_gain"] = None
+
     _log("SB3 PPO on paper_disturbed_v0 (env share of learn() wall time) ...")
     ppo = bench_ppo_share(quick)
     rep["ppo_env_share"] = ppo["share"]
@@ -666,6 +722,8 @@ def _summary(rep: dict) -> str:
         f"{f(rep['vmas_agent_steps_per_s'])} agent-steps/s; "
         f"ratio {f(rep['ratio_vs_vmas'], '{:.2f}')}x",
         f"PPO env share: {rep['ppo_env_share']:.1%}; first reset: {rep['first_reset_s']:.2f} s",
+        f"serial twin noalias gain (B={NOALIAS_ENVS}): "
+        f"{f(rep.get('serial_noalias_gain'), '{:.3f}')}x",
         f"RLlib sampling: naive {f(rep['rllib_naive_agent_steps_per_s'], '{:.0f}')}, batched "
         f"{f(rep['rllib_batched_agent_steps_per_s'], '{:.0f}')} vehicle-steps/s; ratio "
         f"{f(rep['ratio_rllib_batched_vs_naive'], '{:.2f}')}x",

@@ -327,9 +327,10 @@ class _NoAliasCompiler(CompilerBase):
         return [DefaultPassBuilder.define_nopython_pipeline(self.state)]
 
 
-def compile_twins(fn, name: str, env=None):
+def compile_twins(fn, name: str, env=None, noalias: bool = True):
     """(parallel, serial) compilations of the Python function ``fn`` (see module doc), with
-    the extra globals ``env``."""
+    the extra globals ``env``; ``noalias=False`` compiles the serial twin without the
+    noalias flag (only to measure its gain: ``uuv-marl bench``, ``serial_noalias_gain``)."""
     # Both twins: numpy error model (no zero-division checks) and no reference counting
     # (NRT off: the kernels allocate nothing, and the incref / decref pairs of every array
     # view made the serial loop ~2x slower per environment; in the parallel one both
@@ -339,17 +340,18 @@ def compile_twins(fn, name: str, env=None):
         _named_copy(fn, f"{name}_parallel", env)
     )
     # The serial twin also gets noalias arrays (parallel=True gives its outlined body that).
-    ser = njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler, _nrt=False)(
+    pipeline = {"pipeline_class": _NoAliasCompiler} if noalias else {}
+    ser = njit(cache=True, error_model="numpy", _nrt=False, **pipeline)(
         _named_copy(fn, f"{name}_seq", env)
     )
     return par, ser
 
 
-def compile_step(outputs, name: str):
+def compile_step(outputs, name: str, noalias: bool = True):
     """The (parallel, serial) twins of the fused step whose outputs stage is the compiled
     function ``outputs`` (same signature as :func:`no_outputs`, ``inline="always"``).
-    ``name`` names the cache files: one name per outputs stage."""
-    return compile_twins(_step_impl, name, {"OUTPUTS": outputs})
+    ``name`` names the cache files: one name per outputs stage (and per ``noalias``)."""
+    return compile_twins(_step_impl, name, {"OUTPUTS": outputs}, noalias)
 
 
 #: The simulator's step: the fused step without outputs.
