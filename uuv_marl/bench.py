@@ -221,7 +221,7 @@ def bench_noalias_gain(B: int, repeats: int, min_time: float) -> list[float]:
     # kernel (no_outputs does nothing); B is below the parallel threshold for both
     stages = [
         K.StepOutputs((ser, ser), K.NO_OUTPUTS.arrays, K.NO_OUTPUTS.ends, K.NO_OUTPUTS.config)
-        for ser in (K.STEP[1], plain)
+        for ser in (K.step_serial, plain)
     ]
 
     def runner(stage):

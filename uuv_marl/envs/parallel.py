@@ -363,12 +363,14 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         done_f = bool(trunc[0])
         if self.max_cycles is not None and not done_t and int(b.sim.steps[0]) >= self.max_cycles:
             done_f = True
-        residual = self._scale * b.action[0]
-        tau = b.sim.tau[0].copy()
-        tau_l = tau.tolist()
+        nested = not self.flat_info
+        tau_l = b.sim.tau[0].tolist()
         tr_l = tau_ref.tolist()
         terms = b.terms[0].tolist()
-        extra = b.extra[0].tolist()
+        if nested:  # the array-valued and nested entries (not with flat_info=True)
+            residual = self._scale * b.action[0]
+            tau = b.sim.tau[0].copy()
+            extra = b.extra[0].tolist()
         if done_t:
             fails = failure_strings(b, names)
             codes = failure_codes_of(b)
@@ -383,7 +385,6 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         observations = {}
         rewards = {}
         infos = {}
-        flat_only = self.flat_info
         for i in range(self.n_agents):
             a = names[i]
             observations[a] = o32[i]
@@ -408,7 +409,7 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
                 "tau_ref_2": r2,
                 "failure_code": codes[i],
             }
-            if not flat_only:
+            if nested:
                 e = extra[i]
                 info["reward_terms"] = {
                     "cross_track": ct,
