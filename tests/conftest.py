@@ -9,7 +9,12 @@ def paper_scenario():
     return load_scenario("paper_v0")
 
 
-#: The CPU capability of the machine that wrote the committed agent reports (Intel, AVX-512).
+#: The CPU of the machine that wrote the committed agent reports: vendor and torch's CPU
+#: capability (Intel, AVX-512).  Both count: MKL chooses its code path by vendor as well as
+#: by instruction set, so an AMD EPYC with AVX-512 (Zen 4/5; torch reports "AVX512") gives
+#: the AMD figures below, not the Intel ones (measured 2026-12-20 on such a machine:
+#: paper_disturbed_v0 73 879.7 again, the AVX2 EPYC's number).
+REPORT_CPU_VENDOR = "GenuineIntel"
 REPORT_CPU_CAPABILITY = "AVX512"
 #: How closely a learned policy's committed report reproduces on a CPU whose MKL takes
 #: another code path.  The networks run in float32 through torch's MKL sgemm, and MKL picks
@@ -32,5 +37,16 @@ def learned_policy_rel() -> float:
     that wrote the reports, :data:`OTHER_CPU_REL` on others (see there)."""
     import torch
 
-    same = torch.backends.cpu.get_cpu_capability() == REPORT_CPU_CAPABILITY
+    same = (
+        cpu_vendor() == REPORT_CPU_VENDOR
+        and torch.backends.cpu.get_cpu_capability() == REPORT_CPU_CAPABILITY
+    )
     return 1e-9 if same else OTHER_CPU_REL
+
+
+def cpu_vendor() -> str | None:
+    """The CPU vendor string (``GenuineIntel``, ``AuthenticAMD``), or None where /proc/cpuinfo
+    is not available (then the cross-CPU tolerance applies)."""
+    from uuv_marl.bench import cpuinfo_field
+
+    return cpuinfo_field("vendor_id")

@@ -99,6 +99,9 @@ def test_parse_sets_nests_and_parses_yaml():
     got = T.parse_sets(["a.b=1", "a.c=0.5", "d=[1, 2]", "e=true", "f=abc"])
     assert got == {"a": {"b": 1, "c": 0.5}, "d": [1, 2], "e": True, "f": "abc"}
     assert T.parse_sets([]) == {}
+    # exponent notation without a dot is a string to YAML 1.1; the flag reads it as a number
+    got = T.parse_sets(["lr=1e-4", "x=-2E3", "y=1.0e-3", "name=e5", "tag=1e"])
+    assert got == {"lr": 1e-4, "x": -2000.0, "y": 1e-3, "name": "e5", "tag": "1e"}
     for bad in ("novalue", "=3", "k="):
         with pytest.raises(CLIError, match=r"--gate: expected KEY=VALUE"):
             T.parse_sets([bad], "--gate")

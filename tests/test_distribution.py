@@ -312,3 +312,45 @@ def json_copy(x):
     import json
 
     return json.loads(json.dumps(x))
+
+
+def test_p_full_puts_draws_at_the_reference_magnitudes():
+    """mixed_v2 = mixed_v1 + p_full 0.3: about 0.8 x 0.3 of its draws have every disturbance
+    at level 1 (the description lists the levels), and the rest of each draw is mixed_v1's
+    where the levels are not involved; a distribution without the key keeps its draws."""
+    v1, v2 = load_distribution("mixed_v1"), load_distribution("mixed_v2")
+    assert (v1.p_full, v2.p_full) == (0.0, 0.3)
+    full_text = ", ".join(f"{k} 1.00" for k in ("limits", "noise", "current", "mismatch",
+                                                  "comm", "init"))  # fmt: skip
+    n, n_full = 200, 0
+    for s in range(n):
+        d = v2.sample(s)
+        if full_text in d.description:
+            n_full += 1
+            dist = d.disturbances
+            ref = v2.reference.disturbances
+            assert dist.current.speed == ref.current.speed
+            assert dist.comm.dropout == ref.comm.dropout and dist.comm.delay == ref.comm.delay
+            assert dist.limits.T_x == ref.limits.T_x
+    # binomial(200, 0.24): mean 48, sd 6
+    assert 30 <= n_full <= 66, n_full
+    with pytest.raises(DistributionError, match=r"disturbances.p_full"):
+        with open(v2.source, "rb") as fh:
+            data = tomllib.load(fh)
+        data["disturbances"]["p_full"] = 2.0
+        distribution_from_dict(data)
+
+
+def test_mixed_v1_full_draws_every_disturbance_at_the_reference():
+    """The stress-test distribution: mixed_v1's ranges (its own draws: the generator is
+    seeded with the distribution's name), every disturbance at the reference magnitudes."""
+    from uuv_marl.scenario import scenario_to_dict
+
+    full = load_distribution("mixed_v1_full")
+    ref = scenario_to_dict(full.reference)["disturbances"]
+    v1 = load_distribution("mixed_v1")
+    assert (full.ranges, full.families, full.climb) == (v1.ranges, v1.families, v1.climb)
+    for s in (200_000, 200_004, 200_010):
+        b = scenario_to_dict(full.sample(s))
+        for comp in ("current", "noise", "comm", "mismatch", "init", "limits"):
+            assert b["disturbances"][comp] == ref[comp], (s, comp)

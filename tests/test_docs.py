@@ -13,9 +13,14 @@ SKIP = {".git", ".venv", ".venv-ci", "_build", "node_modules", "results", "runs"
 REF = re.compile(r"docs/([A-Za-z0-9_/-]+\.md)")
 
 
+def _skipped(parts: tuple[str, ...]) -> bool:
+    """Build output, caches and any virtualenv (.venv, .venv-ci, .venv-ci-rllib, ...)."""
+    return bool(SKIP & set(parts)) or any(x.startswith(".venv") for x in parts)
+
+
 def _files():
     for p in ROOT.rglob("*"):
-        if p.suffix in SUFFIXES and p.is_file() and not SKIP & set(p.relative_to(ROOT).parts):
+        if p.suffix in SUFFIXES and p.is_file() and not _skipped(p.relative_to(ROOT).parts):
             yield p
 
 

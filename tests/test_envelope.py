@@ -97,6 +97,21 @@ def test_envelope_config_rejects_bad_values(kw, msg):
         GateConfig(**kw)
 
 
+@pytest.mark.parametrize(
+    "d, msg",
+    [({"e0_m": "2"}, r"gate e0_m must be a number, got str '2'"),
+     ({"hold_start": True, "hold_stop": 0.5}, "gate hold_start must be a number, got bool"),
+     ({"axis_scale": 1.0}, "gate axis_scale must be a list of 3 numbers"),
+     ({"axis_scale": [1.0, "x", 1.0]}, "gate axis_scale must be a number, got str"),
+     ({"e0m": 2.0}, r"unknown key\(s\) \['e0m'\]")],
+)  # fmt: skip
+def test_gate_config_from_dict_names_the_bad_field(d, msg):
+    with pytest.raises(ValueError, match=msg):
+        GateConfig.from_dict(d)
+    assert GateConfig.from_dict({"e0_m": 2, "axis_scale": [1, 0.25, 1]}).axis_scale == (
+        1.0, 0.25, 1.0)  # fmt: skip
+
+
 class _Const:
     def __init__(self, a):
         self.a = np.asarray(a, dtype=np.float32)

@@ -132,15 +132,21 @@ def _rate(step, work_per_step: float, repeats: int, min_time: float, min_steps: 
     return rates
 
 
-def _cpu_model() -> str:
+def cpuinfo_field(name: str) -> str | None:
+    """The first ``name`` entry of /proc/cpuinfo (``model name``, ``vendor_id``), or None
+    where there is none (no such file, other OS)."""
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
-                if line.startswith("model name"):
+                if line.startswith(name):
                     return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return platform.processor() or platform.machine()
+    return None
+
+
+def _cpu_model() -> str:
+    return cpuinfo_field("model name") or platform.processor() or platform.machine()
 
 
 def _version(mod: str) -> str | None:

@@ -17,6 +17,7 @@ the scenario duration) stay in the command's handler.
 from __future__ import annotations
 
 import argparse
+import re
 from collections.abc import Callable
 
 from uuv_marl.errors import ScenarioError
@@ -82,7 +83,8 @@ nonneg_float = float_range(ge=0.0)
 
 def parse_sets(items: list[str], flag: str = "--set") -> dict:
     """Repeated ``KEY=VALUE`` flags (``--set``, ``--gate``) → a dict; values are parsed as
-    YAML (``3`` → 3, ``0.5`` → 0.5, ``true`` → True, ``[1, 2]`` → a list) and dotted keys
+    YAML (``3`` → 3, ``0.5`` → 0.5, ``true`` → True, ``[1, 2]`` → a list; ``1e-4``, a
+    string to YAML 1.1, is read as the number 0.0001) and dotted keys
     nest (``--set a.b=1`` → ``{"a": {"b": 1}}``).  A malformed item raises
     :class:`~uuv_marl.errors.CLIError` naming ``flag``; which keys and values are allowed is
     the caller's check."""
@@ -100,7 +102,14 @@ def parse_sets(items: list[str], flag: str = "--set") -> dict:
         for part in parts[:-1]:
             d = d.setdefault(part, {})
         try:
-            d[parts[-1]] = yaml.safe_load(val)
+            v = yaml.safe_load(val)
         except yaml.YAMLError as exc:
             raise CLIError(f"{flag}: cannot parse the value of {item!r}: {exc}") from None
+        if isinstance(v, str) and _FLOAT_LITERAL.fullmatch(v.strip()):
+            v = float(v)  # PyYAML (YAML 1.1) wants a dot in the mantissa: 1.0e-4
+        d[parts[-1]] = v
     return out
+
+
+#: a decimal number with an exponent, e.g. 1e-4 or -3E5
+_FLOAT_LITERAL = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")

@@ -225,6 +225,9 @@ class Distribution:
     extra_edge_prob: float
     p_clean: float
     p_off: float
+    #: probability that a draw that is not clean has every component at the reference
+    #: magnitude (level 1, like the bundled ``*_disturbed`` scenarios); 0 by default
+    p_full: float = 0.0
     source: str = ""
 
     # ---------------------------------------------------------------- sampling
@@ -340,11 +343,12 @@ def distribution_from_dict(data: Mapping[str, Any], source: str = "") -> Distrib
     pe = _number(gd.get("extra_edge_prob", 0.3), "graph.extra_edge_prob", 0.0, 1.0)
 
     dd = _check_keys(
-        _get(top, "disturbances", ""), ["reference", "p_clean", "p_off"], "disturbances"
+        _get(top, "disturbances", ""), ["reference", "p_clean", "p_off", "p_full"], "disturbances"
     )
     reference = load_scenario(str(_get(dd, "reference", "disturbances")))
     p_clean = _number(_get(dd, "p_clean", "disturbances"), "disturbances.p_clean", 0.0, 1.0)
     p_off = _number(_get(dd, "p_off", "disturbances"), "disturbances.p_off", 0.0, 1.0)
+    p_full = _number(dd.get("p_full", 0.0), "disturbances.p_full", 0.0, 1.0)
 
     return Distribution(
         name=name,
@@ -362,6 +366,7 @@ def distribution_from_dict(data: Mapping[str, Any], source: str = "") -> Distrib
         extra_edge_prob=pe,
         p_clean=p_clean,
         p_off=p_off,
+        p_full=p_full,
         source=source,
     )
 
@@ -417,11 +422,13 @@ def _disturbances(dist: Distribution, rng) -> tuple[dict[str, Any], dict[str, fl
     """Disturbance tables of one draw and the drawn levels (0 = off)."""
     ref = dist.reference.disturbances
     clean = bool(rng.random() < dist.p_clean)
+    # the p_full draw only when p_full > 0, so distributions without it keep their draws
+    full = not clean and dist.p_full > 0.0 and bool(rng.random() < dist.p_full)
     levels: dict[str, float] = {}
     for key in ("limits", "noise", "current", "mismatch", "comm", "init"):
         off = clean or bool(rng.random() < dist.p_off)
         lv = float(rng.uniform(0.0, 1.0))
-        levels[key] = 0.0 if off else lv
+        levels[key] = 1.0 if full else (0.0 if off else lv)
     lim, noi, cur = ref.limits, ref.noise, ref.current
     lv = levels
     tables: dict[str, Any] = {

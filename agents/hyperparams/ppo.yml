@@ -85,3 +85,21 @@ mixed_v1:
   eval_freq: 1000000
   checkpoint_freq: 1000000
   max_wall_s: 3300
+
+# mixed_v2 (envs/mixed_v2.toml: more full-disturbance draws): the mixed_v1 configuration
+mixed_v2:
+  n_timesteps: 10000000  # sets the learning-rate decay; max_wall_s is a safety stop
+  base_gains: mixed_v1_guards
+  gate: {e0_m: 2.0, phi0_rad: 0.5, power: 2.0, filter_steps: 200.0, axis_scale: [1.0, 0.25, 1.0],
+         du_start_mps: 0.5, du_stop_mps: 1.0, rate_start_radps: 0.6, rate_stop_radps: 0.8}
+  abs_error_weight: 0.5
+  slot_vehicles: [2, 3, 4, 5, 6, 7, 8]
+  slot_repeats: 4
+  n_steps: 128
+  batch_size: 2560
+  select_scenarios: 40
+  select_episodes: 2
+  eval_freq: 1000000
+  checkpoint_freq: 1000000
+  max_wall_s: 3300
+

@@ -219,6 +219,7 @@ examples:
       --episodes 20 --seed0 1000 --json agents/paper_disturbed_ppo/eval_paper_disturbed_v0.json
   uuv-marl evaluate --scenario paper_v0 --episodes 5 --json /tmp/analytic.json   # analytic only
   uuv-marl evaluate --agent agents/paper_disturbed_ppo --suite heldout_v0 --json /tmp/suite.json
+  uuv-marl evaluate --agent agents/generalist --selection mixed_v1 --json /tmp/select.json
 
 suite mode (--suite NAME|FILE, see envs/suites/heldout_v0.toml): every scenario of the suite,
 the suite's episodes per stochastic scenario (1 per deterministic one), analytic_tuned = the
@@ -300,6 +301,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                      help="one scenario (default: paper_disturbed_v0)")  # fmt: skip
     src.add_argument("--suite", default=None, metavar="NAME|FILE",
                      help="an evaluation suite, e.g. heldout_v0 (envs/suites/)")  # fmt: skip
+    src.add_argument("--selection", default=None, metavar="DIST",
+                     help="score --agent on the model-selection draws of distribution DIST "
+                     "(e.g. mixed_v1) as training does: mean cost / base-law cost - 1 over "
+                     "--draws draws, episode seeds 10000, 10001 (--seed0, --episodes)")  # fmt: skip
+    p.add_argument("--draws", type=positive_int, default=None,
+                   help="--selection: number of selection draws (default 40)")  # fmt: skip
     p.add_argument("--episodes", type=positive_int, default=None,
                    help="episodes (default 20; suite: the suite's value, per stochastic "
                    "scenario)")  # fmt: skip
@@ -353,8 +360,14 @@ def _run(args: argparse.Namespace) -> int:
     from uuv_marl.scenario import load_scenario
 
     _check_args(args)
+    if args.draws is not None and args.selection is None:
+        from uuv_marl.errors import CLIError
+
+        raise CLIError("--draws belongs to --selection")
     if args.suite is not None:
         return _run_suite(args)
+    if args.selection is not None:
+        return _run_selection(args)
     sc = load_scenario(args.scenario or "paper_disturbed_v0")
     if args.duration is not None:
         sc = sc.replace(**{"sim.duration": float(args.duration)})
@@ -381,6 +394,35 @@ def _run(args: argparse.Namespace) -> int:
             prefix = os.path.splitext(args.json)[0]
             for p in write_plots(policies, prefix, sc.name):
                 print(f"wrote {p}")
+    return 0
+
+
+def _run_selection(args: argparse.Namespace) -> int:
+    from uuv_marl.errors import CLIError
+    from uuv_marl.rl import selection as S
+
+    if args.agent is None:
+        raise CLIError("--selection needs --agent DIR")
+    for flag in ("direct_agent", "tuned", "duration"):
+        if getattr(args, flag) is not None:
+            raise CLIError(f"--{flag.replace('_', '-')} is not supported with --selection")
+    if not os.path.exists(args.agent):
+        raise CLIError(f"agent not found: {args.agent}")
+    seed0 = S.DEFAULT_EPISODE_SEEDS[0] if args.seed0 is None else int(args.seed0)
+    n_ep = len(S.DEFAULT_EPISODE_SEEDS) if args.episodes is None else int(args.episodes)
+    try:
+        rec = S.score_agent(
+            load_agent(args.agent),
+            args.selection,
+            n_draws=args.draws or S.DEFAULT_DRAWS,
+            episode_seeds=tuple(range(seed0, seed0 + n_ep)),
+        )
+    except ValueError as exc:
+        raise CLIError(str(exc)) from exc
+    rec = {"agent": args.agent, **rec}
+    print(S.format_score(rec))
+    if args.json:
+        _write_json(args.json, rec)
     return 0
 
 

@@ -65,15 +65,6 @@ def _load_dist(name: str):
     return load_distribution(name), SEED_RANGES
 
 
-def _selection_set(distribution, scenarios, n_select: int, seed_ranges):
-    """[(scenario, select seed or None)] for model selection."""
-    if distribution is not None:
-        lo, hi = seed_ranges["select"]
-        n = min(int(n_select), hi - lo + 1)
-        return [(distribution.sample(lo + j), lo + j) for j in range(n)]
-    return [(sc, None) for sc in scenarios]
-
-
 def _callbacks():
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -95,23 +86,14 @@ def _callbacks():
             self.base: list[dict] = []
             self.analytic: list[dict] = []
 
-        def _g(self, sc):
-            if self.base_gains is None:
-                return None
-            from uuv_marl.rl.tune import gains_from_json
-
-            return gains_from_json(sc, self.base_gains)
-
         def _on_training_start(self) -> None:
-            from uuv_marl.rl.evaluate import run_episodes
+            from uuv_marl.rl.selection import selection_baselines
 
             if not self.base:
                 t0 = time.time()
-                for sc, _ in self.sel:
-                    g = self._g(sc)
-                    self.gains.append(g)
-                    self.base.append(run_episodes(sc, self.seeds, None, gains=g))
-                    self.analytic.append(run_episodes(sc, self.seeds, None))
+                self.gains, self.base, self.analytic = selection_baselines(
+                    self.sel, self.seeds, self.base_gains
+                )
                 b = np.mean([m["mean_cost"] for m in self.base])
                 a = np.mean([m["mean_cost"] for m in self.analytic])
                 print(
@@ -123,59 +105,19 @@ def _callbacks():
             super()._on_training_start()
 
         def evaluate(self) -> dict:
-            from uuv_marl.rl.evaluate import run_episodes
             from uuv_marl.rl.gated import GatedPolicy
+            from uuv_marl.rl.selection import selection_score
 
-            t0 = time.time()
             vn = self.model.get_vec_normalize_env()
-            per = []
-            for (sc, sseed), g, base, ana in zip(
-                self.sel, self.gains, self.base, self.analytic, strict=True
-            ):
-                pol = GatedPolicy(self.model, vn, self.gate_cfg)
-                m = run_episodes(sc, self.seeds, pol, alpha=self.alpha, gains=g)
-                per.append(
-                    {
-                        "scenario": sc.name,
-                        "select_seed": sseed,
-                        "mean_cost": m["mean_cost"],
-                        "base_cost": base["mean_cost"],
-                        "analytic_cost": ana["mean_cost"],
-                        "failure_rate": m["failure_rate"],
-                        "base_failure_rate": base["failure_rate"],
-                        "ss_abs_y1_m": _nan(m["ss_abs_cross_track_m"]),
-                        "ss_abs_z1_m": _nan(m["ss_abs_vertical_m"]),
-                        "base_ss_abs_y1_m": _nan(base["ss_abs_cross_track_m"]),
-                        "base_ss_abs_z1_m": _nan(base["ss_abs_vertical_m"]),
-                    }
-                )
-            vs_base = float(np.mean([p["mean_cost"] / p["base_cost"] - 1.0 for p in per]))
-            vs_ana = float(np.mean([p["mean_cost"] / p["analytic_cost"] - 1.0 for p in per]))
-            worst = float(max(p["mean_cost"] / p["base_cost"] - 1.0 for p in per))
-            fexc = float(max(p["failure_rate"] - p["base_failure_rate"] for p in per))
-            ss_max = float(np.nanmax([[p["ss_abs_y1_m"], p["ss_abs_z1_m"]] for p in per]))
-            ss_exc = float(
-                np.nanmax(
-                    [
-                        [
-                            p["ss_abs_y1_m"] - p["base_ss_abs_y1_m"],
-                            p["ss_abs_z1_m"] - p["base_ss_abs_z1_m"],
-                        ]
-                        for p in per
-                    ]
-                )
-            )
-            rec = {
-                "timesteps": int(self.num_timesteps),
-                "cost_vs_base": vs_base,
-                "cost_vs_analytic": vs_ana,
-                "worst_cost_vs_base": worst,
-                "max_failure_rate_excess": fexc,
-                "max_ss_abs_m": ss_max,
-                "max_ss_excess_m": ss_exc,
-                "eval_wall_s": time.time() - t0,
-                "per_scenario": per,
-            }
+            sc = selection_score(
+                lambda: GatedPolicy(self.model, vn, self.gate_cfg),
+                self.sel, self.seeds, self.gains, self.base, self.analytic, self.alpha,
+            )  # fmt: skip
+            vs_base, vs_ana = sc["cost_vs_base"], sc["cost_vs_analytic"]
+            worst, fexc = sc["worst_cost_vs_base"], sc["max_failure_rate_excess"]
+            ss_max, ss_exc = sc["max_ss_abs_m"], sc["max_ss_excess_m"]
+            rec = {"timesteps": int(self.num_timesteps)}
+            rec.update({k: v for k, v in sc.items() if k != "worst_select_seed"})
             self.history.append(rec)
             L = self.logger
             L.record("select/cost_vs_base", vs_base)
@@ -221,11 +163,6 @@ def _callbacks():
             return True
 
     return SelectCallback, WallClockStop
-
-
-def _nan(x) -> float:
-    """None (no surviving episode) -> nan."""
-    return float("nan") if x is None else float(x)
 
 
 def _write_json(path: str, data: dict) -> None:
@@ -336,7 +273,9 @@ def train_mixed(
     if bool(hp.get("zero_init", True)):
         zero_init_residual(model)
 
-    sel = _selection_set(dist, scenarios and scs, int(hp.get("select_scenarios", 12)), seed_ranges)
+    from uuv_marl.rl.selection import selection_set
+
+    sel = selection_set(dist, scenarios and scs, int(hp.get("select_scenarios", 12)), seed_ranges)
     ep_seeds = range(int(hp.get("eval_seed0", 10_000)),
                      int(hp.get("eval_seed0", 10_000)) + int(hp.get("select_episodes", 2)))  # fmt: skip
     cfg: dict[str, Any] = {
