@@ -137,3 +137,46 @@ def test_output_stage_gate_settings_only(tmp_path, capsys):
     assert "hold_stop must be a number" in capsys.readouterr().err
     assert main([*args, "--gate", "power=3"]) == 2
     assert "cannot be changed after training" in capsys.readouterr().err
+
+
+def test_disagreement_falls_back_towards_the_base_law(tmp_path, capsys):
+    """disagree_scale σ: the mean action times 1 / (1 + s²/σ²), s the members' RMS spread;
+    members that agree (two copies) are not scaled; σ is saved, loaded and checked."""
+    m0 = _member()
+    m1 = _shifted_copy(m0, tmp_path / "m1", 0.3)
+    same = write_ensemble(str(tmp_path / "same"), [str(m0), str(m0)], disagree_scale=0.2)
+    write_ensemble(str(tmp_path / "plain"), [str(m0), str(m1)])
+    cfg = write_ensemble(str(tmp_path / "d"), [str(m0), str(m1)], disagree_scale=0.2)
+    assert cfg["disagree_scale"] == same["disagree_scale"] == 0.2 and "spread" in cfg["combine"]
+    p0, _ = load_agent(str(m0))
+    e_same, _ = load_agent(str(tmp_path / "same"))
+    plain, _ = load_agent(str(tmp_path / "plain"))
+    ens, info = load_agent(str(tmp_path / "d"))
+    assert info["disagree_scale"] == 0.2 and plain.disagree_scale is None
+    obs_seq = _obs()
+    n = obs_seq[0].shape[0]
+    for p in (p0, e_same, plain, ens):
+        p.reset(n)
+    shrunk = False
+    for obs in obs_seq:
+        np.testing.assert_allclose(e_same(obs), p0(obs), rtol=0, atol=1e-12)
+        st = FeatureState(n, ens.cfg)
+        st.f[...] = ens.state.f
+        got, a_plain = ens(obs), plain(obs)
+        feat, g = st.transform(obs)
+        raw = np.stack([np.clip(m.raw_action(feat), -1, 1) for m in ens.members]).astype(float)
+        s2 = ((raw - raw.mean(0)) ** 2).mean(axis=(0, 2))
+        w = 1.0 / (1.0 + s2 / 0.04)
+        want = applied_residual(obs, raw.mean(0) * w[:, None], g, ens.cfg,
+                                np.asarray(ens.cfg.axis_scale))  # fmt: skip
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+        shrunk |= bool((np.abs(got) < np.abs(a_plain) - 1e-9).any())
+        assert (np.abs(got) <= np.abs(a_plain) + 1e-12).all()
+    assert shrunk
+    for bad in (0.0, -1.0, float("nan"), "0.2", True):
+        with pytest.raises(ValueError, match="disagree_scale must be a finite number > 0"):
+            write_ensemble(str(tmp_path / "bad"), [str(m0)], disagree_scale=bad)
+    assert not (tmp_path / "bad").exists()  # refused before anything is written
+    args = ["ensemble", "--out", str(tmp_path / "cli"), str(m0), "--disagree-scale", "0"]
+    assert main(args) == 2
+    assert "disagree_scale must be a finite number > 0" in capsys.readouterr().err

@@ -56,6 +56,34 @@ def test_hyperparams_schedule_and_reward_scaling(tmp_path, capsys):
     env = R.make_grouped_env({**cfg.env_config, "num_envs": 1})
     assert (env.reward_scale, env.reward_clip) == (0.01, 100.0)
     assert R.build_config("paper_v0", n_envs=1).lr == 3e-4  # default: constant
+    # reward_norm: the env's running normaliser with the learner's gamma (off by default)
+    assert R.build_config("paper_v0", n_envs=1).env_config["reward_norm_gamma"] is None
+    cfg = R.build_config("paper_v0", n_envs=1, hp={"reward_norm": True, "gamma": 0.98})
+    assert cfg.env_config["reward_norm_gamma"] == 0.98
+    env = R.make_grouped_env({**cfg.env_config, "num_envs": 1})
+    assert env.reward_norm_gamma == 0.98 and env.return_rms is not None
+    with pytest.raises(ValueError, match="reward_norm: must be true or false"):
+        R.check_hyperparams({"reward_norm": 1})
+    # obs_norm: the analytic law's observation statistics, computed once, in the env config
+    from uuv_marl.envs.vector import base_law_obs_stats
+
+    assert R.build_config("paper_v0", n_envs=1).env_config["obs_norm"] is None
+    cfg = R.build_config("paper_v0", n_envs=1, hp={"obs_norm": True}, seed=2)
+    assert cfg.env_config["obs_norm"] == base_law_obs_stats("paper_v0", seed=2)
+    env = R.make_grouped_env({**cfg.env_config, "num_envs": 1})
+    assert env.obs_norm == cfg.env_config["obs_norm"]
+    with pytest.raises(ValueError, match="obs_norm: must be true or false"):
+        R.check_hyperparams({"obs_norm": "yes"})
+    with pytest.raises(ValueError, match="naive PettingZoo path"):
+        R.build_config("paper_v0", path="naive", hp={"obs_norm": True})
+    with pytest.raises(ValueError, match="naive PettingZoo path"):
+        R.build_config("paper_v0", path="naive", hp={"reward_norm": True})
+    assert R.build_config("paper_v0", n_envs=1).grad_clip_by == "global_norm"
+    assert R.build_config("paper_v0", n_envs=1, hp={"grad_clip_by": "norm"}).grad_clip_by == "norm"
+    with pytest.raises(ValueError, match=r"grad_clip_by: must be one of \['global_norm'"):
+        R.check_hyperparams({"grad_clip_by": "max"})
+    with pytest.raises(ValueError, match="grad_clip: must be > 0"):
+        R.check_hyperparams({"grad_clip": -1})
     with pytest.raises(ValueError, match="needs timesteps"):
         R.build_config("paper_v0", n_envs=1, hp={"lr_final": 0.0})
     with pytest.raises(ValueError, match="naive PettingZoo path"):
@@ -89,12 +117,17 @@ def test_zero_residual_at_init(ray_tmp):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("per_agent", [False, True], ids=["shared", "per_agent"])
-def test_train_then_evaluate(tmp_path, ray_tmp, per_agent, capsys):
+@pytest.mark.parametrize(
+    "per_agent, normed", [(False, False), (True, False), (False, True)],
+    ids=["shared", "per_agent", "shared_normalised"],
+)  # fmt: skip
+def test_train_then_evaluate(tmp_path, ray_tmp, per_agent, normed, capsys):
     out = tmp_path / "agent"
     argv = ["train", "--backend", "rllib", *SHORT, "--timesteps", "1000", "--out", str(out)]
     if per_agent:
         argv.append("--per-agent-policies")
+    if normed:  # reward and observation normalisers; evaluation must apply the same map
+        argv += ["--set", "obs_norm=true", "--set", "reward_norm=true"]
     assert main(argv) == 0
     assert "trained" in capsys.readouterr().out
     assert not ray.is_initialized()  # the local Ray was shut down
@@ -103,7 +136,8 @@ def test_train_then_evaluate(tmp_path, ray_tmp, per_agent, capsys):
     assert cfg["module_ids"] == (
         [f"uuv_{i}" for i in range(5)] if per_agent else ["default_policy"]
     )
-    assert cfg["timesteps"] >= 1000 and cfg["iterations"] >= 1
+    assert cfg["timesteps"] >= 1000 and cfg["iterations"] >= 1 and cfg["status"] == "done"
+    assert (cfg["obs_norm"] is not None) is normed
     assert (out / "checkpoint" / "rllib_checkpoint.json").exists()
     assert (out / "best_checkpoint").is_dir()
     h = cfg["eval"]["history"]
@@ -130,9 +164,41 @@ def test_train_then_evaluate(tmp_path, ray_tmp, per_agent, capsys):
     sc = load_scenario("paper_v0").replace(**{"sim.duration": 2.0})
     m = run_episodes(sc, cfg["eval"]["seeds"], fn, mode=info["mode"], alpha=info["alpha"])
     assert m["mean_cost"] == cfg["eval"]["best_cost"]
+    if normed:  # without the map the same modules act differently
+        raw = R.module_policy(*_modules_of(out, cfg), per_agent=False)
+        obs = np.random.default_rng(2).uniform(-2, 2, (10, 29)).astype(np.float32)
+        assert not np.array_equal(raw(obs), fn(obs))
     obs = np.random.default_rng(1).uniform(-2, 2, (10, 29)).astype(np.float32)
     a = fn(obs)
     assert a.shape == (10, 3) and np.abs(a).max() <= 1.0
+
+
+@pytest.mark.slow
+def test_a_run_cut_short_leaves_a_loadable_agent(tmp_path, ray_tmp, monkeypatch):
+    """config.json is written with each new best checkpoint (status "running"), so a run
+    killed mid-way is still an agent directory that evaluate loads."""
+    calls = {"n": 0}
+    real = R._sampled
+
+    def sampled_then_die(res):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt  # as if the user pressed Ctrl-C in the third iteration
+        return real(res)
+
+    monkeypatch.setattr(R, "_sampled", sampled_then_die)
+    out = tmp_path / "agent"
+    argv = ["train", "--backend", "rllib", *SHORT, "--timesteps", "100000", "--eval-freq", "1",
+            "--out", str(out)]  # fmt: skip
+    assert main(argv) == 130  # the CLI's "uuv-marl: interrupted"
+    assert not ray.is_initialized()
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["status"] == "running" and not (out / "checkpoint").exists()
+    assert cfg["eval"]["best_timesteps"] == cfg["timesteps"] > 0
+    monkeypatch.chdir(tmp_path)  # a relative agent path loads too (not a pyarrow URI)
+    fn, info = R.load_agent("agent", cfg)
+    assert info["model"].endswith("best_checkpoint")
+    assert fn(np.zeros((5, 29), np.float32)).shape == (5, 3)
 
 
 @pytest.mark.slow
@@ -171,3 +237,12 @@ def test_train_joins_a_running_cluster(tmp_path, capsys):
     finally:
         subprocess.run([ray_bin, "stop", "--force"], env=env, capture_output=True, timeout=120)
         shutil.rmtree(root, ignore_errors=True)
+
+
+def _modules_of(out, cfg):
+    """The RL modules of agent ``out``'s best checkpoint and its vehicle count."""
+    from ray.rllib.core.rl_module.rl_module import RLModule
+
+    root = out / "best_checkpoint" / "learner_group" / "learner" / "rl_module"
+    mods = {mid: RLModule.from_checkpoint(str(root / mid)) for mid in cfg["module_ids"]}
+    return mods, int(cfg["n_vehicles"])

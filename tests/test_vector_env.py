@@ -195,3 +195,112 @@ def test_grouped_env_bad_input():
     a[1, 3, 0] = np.inf
     with pytest.raises(ValueError, match=r"sub-environment 1 \(vehicle 3\)"):
         g.step(a)
+
+
+def test_reward_norm_is_sb3_vecnormalize():
+    """reward_norm_gamma is SB3's VecNormalize(norm_reward=True) on the same rewards: the
+    SB3 VecEnv of the project (same simulator, same seed and actions) wrapped in SB3's own
+    VecNormalize gives the same normalised rewards, step for step, clip included."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from uuv_marl.rl.vec_env import UUVVecEnv
+
+    kw = {"overrides": {"sim.duration": 20.0}}
+    ours = VehicleVectorEnv("paper_v0", num_envs=10, reward_norm_gamma=0.9, reward_clip=1.0,
+                            **kw)  # fmt: skip
+    sb3 = VecNormalize(UUVVecEnv("paper_v0", n_envs=2, seed=5, **kw), norm_obs=False,
+                       norm_reward=True, clip_reward=1.0, gamma=0.9, epsilon=1e-8)  # fmt: skip
+    ours.reset(seed=5)
+    sb3.reset()
+    rng = np.random.default_rng(1)
+    clipped = False
+    for _ in range(60):
+        a = rng.uniform(-1, 1, (10, 3)).astype(np.float32)
+        _, r1, *_ = ours.step(a)
+        _, r2, d2, _ = sb3.step(a)
+        assert not d2.any()  # no episode end in this window: SB3 autoresets in the same step
+        np.testing.assert_allclose(r1, r2, rtol=2e-6, atol=1e-7)
+        clipped |= bool((np.abs(r2) >= 1.0).any())
+    assert ours.return_rms.count == pytest.approx(sb3.ret_rms.count)
+    assert clipped  # the clip after the normaliser was exercised
+
+
+@pytest.mark.parametrize("grouped", [False, True], ids=["per_vehicle", "grouped"])
+def test_reward_norm_restarts_returns_at_episode_end(grouped):
+    """The discounted return restarts with each episode; the NEXT_STEP autoreset step (its
+    rewards are 0) adds no samples; observations and episode ends are the plain env's."""
+    cls = GroupedVehicleVectorEnv if grouped else VehicleVectorEnv
+    n = 2 if grouped else 10
+    kw = {"num_envs": n, "overrides": {"sim.duration": 1.0}}
+    plain, normed = cls("paper_v0", **kw), cls("paper_v0", reward_norm_gamma=0.99, **kw)
+    plain.reset(seed=0)
+    normed.reset(seed=0)
+    a = np.zeros(plain.action_space.shape, np.float32)
+    samples, ended = 0, False
+    for _ in range(60):
+        o1, r1, t1, u1, _ = plain.step(a)
+        o2, r2, t2, u2, _ = normed.step(a)
+        assert np.array_equal(o1, o2) and np.array_equal(u1, u2) and np.array_equal(t1, t2)
+        if (r1 == 0).all() and ended:  # the autoreset step
+            assert (normed._ret == 0).all()
+        else:
+            samples += normed.B * normed.N
+            assert np.all(np.sign(r2) == np.sign(r1))
+        ended = bool(u1.any())
+        if ended:
+            assert (normed._ret == 0).all()
+    assert normed.return_rms.count == pytest.approx(samples + 1e-4)
+    with pytest.raises(ValueError, match=r"reward_norm_gamma: must be in \(0, 1\]"):
+        cls("paper_v0", reward_norm_gamma=1.5)
+
+
+@pytest.mark.parametrize("grouped", [False, True], ids=["per_vehicle", "grouped"])
+def test_obs_norm_is_the_fixed_affine_map(grouped):
+    """obs_norm: every observation is clip((o − mean)/std, ±10) of the plain env's, on the
+    same trajectory (rewards and episode ends untouched), resets included."""
+    from uuv_marl.envs.vector import base_law_obs_stats
+
+    from uuv_marl.envs.observation import IX
+
+    stats = base_law_obs_stats("paper_disturbed_v0", num_envs=2, steps=50, seed=1)
+    stats["std"][IX.y1] = 1e-3  # so that the clip at ±10 is reached
+    mean, std = np.asarray(stats["mean"]), np.asarray(stats["std"])
+    cls = GroupedVehicleVectorEnv if grouped else VehicleVectorEnv
+    kw = {"num_envs": 2 if grouped else 10, "overrides": {"sim.duration": 2.0}}
+    plain, normed = cls("paper_disturbed_v0", **kw), cls("paper_disturbed_v0", obs_norm=stats, **kw)
+    o1, _ = plain.reset(seed=4)
+    o2, _ = normed.reset(seed=4)
+    rng = np.random.default_rng(0)
+    clipped = False
+    for k in range(60):
+        want = np.clip((o1.astype(np.float32) - mean.astype(np.float32))
+                       * (np.float32(1) / std.astype(np.float32)), -10, 10)  # fmt: skip
+        np.testing.assert_allclose(o2, want, rtol=1e-6, atol=1e-6, err_msg=f"step {k}")
+        clipped |= bool((np.abs(o2) == 10).any())
+        a = rng.uniform(-1, 1, plain.action_space.shape).astype(np.float32)
+        o1, r1, t1, u1, _ = plain.step(a)
+        o2, r2, t2, u2, _ = normed.step(a)
+        assert np.array_equal(r1, r2) and np.array_equal(t1, t2) and np.array_equal(u1, u2)
+    assert clipped  # the clip at ±10 was exercised
+
+
+def test_base_law_obs_stats():
+    """The law's own statistics: deterministic for a seed, the constant entries (the
+    previous residual action is 0 under the law) left as they are, the others centred."""
+    from uuv_marl.envs.observation import IX
+    from uuv_marl.envs.vector import base_law_obs_stats, check_obs_norm
+
+    a = base_law_obs_stats("paper_disturbed_v0", num_envs=2, steps=40, seed=3)
+    assert a == base_law_obs_stats("paper_disturbed_v0", num_envs=2, steps=40, seed=3)
+    assert a != base_law_obs_stats("paper_disturbed_v0", num_envs=2, steps=40, seed=4)
+    assert check_obs_norm(a, 29) == a
+    for name in ("prev_a_Tx", "prev_a_My", "prev_a_Mz"):
+        assert (a["mean"][getattr(IX, name)], a["std"][getattr(IX, name)]) == (0.0, 1.0)
+    assert a["std"][IX.y1] > 0.01 and a["mean"][IX.y1] != 0.0  # a normalised entry
+    for bad, msg in [({"mean": [0.0] * 29}, "keys 'mean' and 'std'"),
+                     ({"mean": [0.0] * 28, "std": [1.0] * 29}, r"obs_norm.mean: expected 29"),
+                     ({"mean": [0.0] * 29, "std": [1.0] * 28 + [0.0]}, r"std: entry 28 must be > 0"),
+                     ({"mean": [float("nan")] + [0.0] * 28, "std": [1.0] * 29},
+                      "mean: entry 0 is not finite")]:  # fmt: skip
+        with pytest.raises(ValueError, match=msg):
+            VehicleVectorEnv("paper_v0", obs_norm=bad)

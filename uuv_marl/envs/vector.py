@@ -28,6 +28,21 @@ Rewards
     ``reward_scale`` s and ``reward_clip`` c the reward is ``clip(s·r, −c, c)`` (defaults
     1 and none: the scenario's reward as is), a fixed stand-in for a running reward
     normaliser for clients that have none (RLlib's PPO; :mod:`uuv_marl.rl.rllib`).
+    ``reward_norm_gamma`` γ (default None: off) is that running normaliser, as in SB3's
+    ``VecNormalize(norm_reward=True)``: each vehicle's discounted return
+    R ← γ·R + s·r (zeroed when its episode ends) feeds one running variance over all
+    vehicles (Gymnasium's ``RunningMeanStd``), and the reward is
+    ``clip(s·r / sqrt(Var[R] + 1e-8), −c, c)``.  The statistics belong to the env
+    instance (``return_rms``; not reset by ``reset()``); the autoreset step's 0 rewards are
+    not samples.
+
+Observation normalisation
+    ``obs_norm`` (default None: off) is a fixed affine map of every observation row,
+    ``clip((o − mean) / std, ±10)``, with ``{"mean": (29,), "std": (29,)}``, e.g. the
+    statistics of the analytic law's own rollouts (:func:`base_law_obs_stats`): the frozen
+    counterpart of SB3's ``VecNormalize(norm_obs=True)`` for clients without an observation
+    normaliser.  A policy trained on it must see the same map at evaluation (the RLlib
+    backend stores it in the agent's ``config.json``).
 
 Episode end and autoreset
     A vehicle's episode ends with its environment's (all N sub-environments of environment
@@ -56,7 +71,9 @@ Arguments
     (``"residual"`` | ``"direct"`` | ``"reference"``), ``alpha``, ``controller``
     (``"paper"`` | ``"pid"``), ``gains`` (packed gains of a tuned analytic law),
     ``overrides`` (dotted scenario overrides, e.g. ``{"sim.duration": 1.0}``),
-    ``reward_scale`` (> 0, default 1) and ``reward_clip`` (> 0 or None, default None).
+    ``reward_scale`` (> 0, default 1), ``reward_clip`` (> 0 or None, default None) and
+    ``reward_norm_gamma`` (in (0, 1] or None, default None), ``obs_norm`` (None or
+    ``{"mean", "std"}``, default None).
 
 Grouped by environment
     :class:`GroupedVehicleVectorEnv` is the same simulator with one sub-environment per
@@ -73,13 +90,21 @@ from __future__ import annotations
 import gymnasium
 import numpy as np
 from gymnasium.vector.utils import batch_space
+from gymnasium.wrappers.utils import RunningMeanStd
 
 from uuv_marl.envs.batch import BatchEnv
 from uuv_marl.residual import MODES
 from uuv_marl.scenario import Scenario, load_scenario
-from uuv_marl.validators import _pos
+from uuv_marl.validators import _num, _pos
 
-__all__ = ["VehicleVectorEnv", "GroupedVehicleVectorEnv", "ENV_ID", "make_vehicle_vector_env"]
+__all__ = [
+    "VehicleVectorEnv",
+    "GroupedVehicleVectorEnv",
+    "ENV_ID",
+    "make_vehicle_vector_env",
+    "base_law_obs_stats",
+    "check_obs_norm",
+]
 
 #: Gymnasium id registered by ``import uuv_marl`` (``vector_entry_point`` only).
 ENV_ID = "uuv_marl/VehicleVector-v0"
@@ -109,6 +134,8 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
         render_mode: str | None = None,
         reward_scale: float = 1.0,
         reward_clip: float | None = None,
+        reward_norm_gamma: float | None = None,
+        obs_norm: dict | None = None,
     ):
         if render_mode is not None:
             raise ValueError(f"render_mode: VehicleVectorEnv does not render, got {render_mode!r}")
@@ -132,6 +159,11 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
             )
         self.reward_scale = _pos(reward_scale, "reward_scale")
         self.reward_clip = None if reward_clip is None else _pos(reward_clip, "reward_clip")
+        self.reward_norm_gamma = (
+            None
+            if reward_norm_gamma is None
+            else _num(reward_norm_gamma, "reward_norm_gamma", gt=0.0, le=1.0)
+        )
         self.env = BatchEnv(
             sc, batch_size=int(num_envs) // n, mode=mode, alpha=alpha, controller=controller,
             gains=gains,
@@ -151,6 +183,13 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
         self._rng = np.random.default_rng()
         self._autoreset = np.zeros(self.B, dtype=bool)
         self._started = False
+        self.obs_norm = None if obs_norm is None else check_obs_norm(obs_norm, self.env.obs_dim)
+        if self.obs_norm is not None:
+            self._obs_mean = np.asarray(self.obs_norm["mean"], dtype=np.float32)
+            self._obs_inv = np.float32(1.0) / np.asarray(self.obs_norm["std"], dtype=np.float32)
+        #: running variance of the discounted returns (``reward_norm_gamma``), or None
+        self.return_rms = None if self.reward_norm_gamma is None else RunningMeanStd()
+        self._ret = np.zeros((self.B, self.N))
 
     @property
     def rng(self) -> np.random.Generator:
@@ -165,8 +204,9 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
             self._rng = np.random.default_rng(seed)
         obs = self.env.reset(self._rng)
         self._autoreset[:] = False
+        self._ret[:] = 0.0
         self._started = True
-        return obs.reshape(self.observation_space.shape), {}
+        return self._normalize_obs(obs.reshape(self.observation_space.shape)), {}
 
     def step(self, actions):
         """One step of every environment (module doc: NEXT_STEP autoreset)."""
@@ -193,8 +233,6 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
         rew = reward.astype(np.float32).reshape(self.B, self.N)
         if self.reward_scale != 1.0:
             rew *= np.float32(self.reward_scale)
-        if self.reward_clip is not None:
-            np.clip(rew, -self.reward_clip, self.reward_clip, out=rew)
         term_b = term.copy()
         trunc_b = trunc & ~term
         ar = self._autoreset
@@ -205,11 +243,35 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
             term_b[ar] = False
             trunc_b[ar] = False
         done = term_b | trunc_b
+        if self.return_rms is not None:
+            self._normalize_reward(rew, ar, done)
+        if self.reward_clip is not None:
+            np.clip(rew, -self.reward_clip, self.reward_clip, out=rew)
         if done.any():
             infos = self._episode_infos(done, failure)
         self._autoreset = done
         obs = env.obs.reshape(self.observation_space.shape)  # a fresh buffer: no copy needed
-        return obs, rew, term_b, trunc_b, infos
+        return self._normalize_obs(obs), rew, term_b, trunc_b, infos
+
+    def _normalize_obs(self, obs: np.ndarray) -> np.ndarray:
+        """``obs_norm`` applied in place (module doc); obs unchanged when it is off."""
+        if self.obs_norm is not None:
+            obs -= self._obs_mean
+            obs *= self._obs_inv
+            np.clip(obs, -self.env.obs_clip, self.env.obs_clip, out=obs)
+        return obs
+
+    def _normalize_reward(self, rew: np.ndarray, autoreset: np.ndarray, done: np.ndarray):
+        """``rew`` (B, N) ← rew / sqrt(Var[R] + 1e-8) in place (``reward_norm_gamma``,
+        module doc); the autoreset rows (reward 0, no episode) are not samples."""
+        ret = self._ret
+        ret *= self.reward_norm_gamma
+        ret += rew
+        live = ~autoreset
+        if live.any():
+            self.return_rms.update(ret[live].reshape(-1))
+        rew /= np.float32(np.sqrt(self.return_rms.var + 1e-8))
+        ret[done] = 0.0
 
     def _where(self, k: int) -> str:
         """Names vehicle ``k = b·N + i`` in an error message."""
@@ -309,3 +371,55 @@ def make_vehicle_vector_env(num_envs: int | None = None, **kwargs) -> VehicleVec
     """``vector_entry_point`` of :data:`ENV_ID` (``gymnasium.make_vec`` passes ``num_envs``)."""
     kwargs.pop("max_episode_steps", None)  # truncation is the env's own (scenario duration)
     return VehicleVectorEnv(num_envs=num_envs, **kwargs)
+
+
+def check_obs_norm(obs_norm, dim: int) -> dict:
+    """``{"mean": [dim floats], "std": [dim floats > 0]}`` from a mapping with those keys;
+    ValueError naming the bad entry otherwise."""
+    if not isinstance(obs_norm, dict) or set(obs_norm) != {"mean", "std"}:
+        raise ValueError(
+            f"obs_norm: expected a mapping with keys 'mean' and 'std', got {obs_norm!r}"
+        )
+    out = {}
+    for key in ("mean", "std"):
+        v = np.asarray(obs_norm[key], dtype=np.float64)
+        if v.shape != (dim,):
+            raise ValueError(f"obs_norm.{key}: expected {dim} numbers, got shape {v.shape}")
+        if not np.isfinite(v).all():
+            k = int(np.flatnonzero(~np.isfinite(v))[0])
+            raise ValueError(f"obs_norm.{key}: entry {k} is not finite")
+        if key == "std" and not (v > 0).all():
+            raise ValueError(f"obs_norm.std: entry {int(np.flatnonzero(v <= 0)[0])} must be > 0")
+        out[key] = v.tolist()
+    return out
+
+
+def base_law_obs_stats(
+    scenario: Scenario | str,
+    num_envs: int = 16,
+    steps: int | None = None,
+    seed: int = 0,
+    overrides: dict | None = None,
+    std_floor: float = 1e-2,
+) -> dict:
+    """``{"mean", "std"}`` (29 floats each) of the observations the analytic law itself
+    produces (residual 0) in ``num_envs`` environments over ``steps`` steps (default: one
+    episode), autoresets included.  An entry whose std is below ``std_floor`` is left as
+    it is (mean 0, std 1): it is constant under the law (the previous residual action, 0
+    for the law; the curvature of a straight path), and dividing by its std would blow up
+    what the policy later sees there.  The ``obs_norm`` of a residual policy's first
+    rollouts, where VecNormalize would start."""
+    env = GroupedVehicleVectorEnv(scenario, num_envs=int(num_envs), overrides=overrides)
+    o, _ = env.reset(seed=seed)
+    a = np.zeros(env.action_space.shape, np.float32)
+    rms = RunningMeanStd(shape=(env.env.obs_dim,))
+    rms.update(o.reshape(-1, o.shape[-1]).astype(np.float64))
+    for _ in range(int(env.env.n_steps if steps is None else steps)):
+        o, *_ = env.step(a)
+        rms.update(o.reshape(-1, o.shape[-1]).astype(np.float64))
+    std = np.sqrt(rms.var)
+    flat = std < float(std_floor)
+    return {
+        "mean": np.where(flat, 0.0, rms.mean).tolist(),
+        "std": np.where(flat, 1.0, std).tolist(),
+    }

@@ -169,6 +169,16 @@ class GateConfig:
         bad = sorted(set(d) - allowed)
         if bad:
             raise ValueError(f"gate config: unknown key(s) {bad}; allowed: {sorted(allowed)}")
+        from uuv_marl.validators import _describe, _is_real
+
+        for k, v in d.items():
+            if k == "kind":
+                continue
+            if k == "axis_scale" and not isinstance(v, (list, tuple)):
+                raise ValueError(f"gate axis_scale must be a list of 3 numbers, got {v!r}")
+            for x in v if k == "axis_scale" else [v]:
+                if not _is_real(x):
+                    raise ValueError(f"gate {k} must be a number, got {_describe(x)}")
         return cls(**d)
 
 
@@ -367,6 +377,17 @@ class GatedPolicy(_GatedEvaluation):
         return a
 
 
+def _check_disagree(x) -> float | None:
+    """``disagree_scale`` as a float, or None; ValueError naming it otherwise."""
+    from uuv_marl.validators import _describe, _is_real
+
+    if x is None:
+        return None
+    if not (_is_real(x) and np.isfinite(x) and x > 0):
+        raise ValueError(f"ensemble disagree_scale must be a finite number > 0, got {_describe(x)}")
+    return float(x)
+
+
 class EnsemblePolicy(_GatedEvaluation):
     """Deterministic policy of K gated agents with one gate configuration: the mean of the
     members' clipped deterministic actions, then gated and enveloped once
@@ -375,11 +396,20 @@ class EnsemblePolicy(_GatedEvaluation):
     An ensemble of one member is exactly that member.  Deep ensembles average out the
     scenario-specific mistakes of independently trained policies (agents/generalist
     README: each seed of the generalist loses to the tuned law on different scenarios).
+
+    ``disagree_scale`` σ (> 0; None, the default, is off) falls back towards the base law
+    where the members disagree: the mean action is multiplied per row by
+    ``1 / (1 + (s/σ)²)``, s the members' spread (the root mean square over members and
+    axes of their clipped actions' deviation from the mean).  The spread of independently
+    trained policies is an estimate of their epistemic uncertainty: large on situations
+    unlike their training draws, where a residual is as likely to hurt as to help.  It acts
+    on the residual before gate and envelope, so zero error stays the law's equilibrium.
     """
 
-    def __init__(self, members: list[GatedPolicy]):
+    def __init__(self, members: list[GatedPolicy], disagree_scale: float | None = None):
         if not members:
             raise ValueError("ensemble: no members")
+        self.disagree_scale = _check_disagree(disagree_scale)
         cfg = members[0].cfg
         for j, m in enumerate(members[1:], 1):
             if m.cfg != cfg:
@@ -391,10 +421,16 @@ class EnsemblePolicy(_GatedEvaluation):
         self._init_gate(cfg)
 
     def _action(self, feat: np.ndarray) -> np.ndarray:
-        acc = np.zeros((feat.shape[0], 3))
-        for m in self.members:
-            acc += np.clip(m.raw_action(feat), -1.0, 1.0)
-        return acc / len(self.members)
+        if self.disagree_scale is None:
+            acc = np.zeros((feat.shape[0], 3))
+            for m in self.members:
+                acc += np.clip(m.raw_action(feat), -1.0, 1.0)
+            return acc / len(self.members)
+        acts = np.stack([np.clip(m.raw_action(feat), -1.0, 1.0) for m in self.members])
+        acts = acts.astype(np.float64)
+        mean = acts.mean(axis=0)
+        s2 = np.square(acts - mean).mean(axis=(0, 2))
+        return mean / (1.0 + s2 / self.disagree_scale**2)[:, None]
 
 
 def _mean_action_fn(model):
@@ -481,15 +517,23 @@ def load_ensemble_agent(d: str, cfg_json: dict):
     for name, info in zip(names[1:], infos[1:], strict=True):
         if info["base_gains"] != infos[0]["base_gains"]:
             raise ValueError(f"{d}: member {name} sits on other base gains than {names[0]}")
-    pol = EnsemblePolicy(pols)
+    pol = EnsemblePolicy(pols, cfg_json.get("disagree_scale"))
     info = dict(infos[0])
     info.update(
         kind=ENSEMBLE_KIND,
-        combine="mean of the members' clipped deterministic actions, then gate and envelope",
+        combine=_combine_text(pol.disagree_scale),
         members=list(names),
         model=[i["model"] for i in infos],
+        disagree_scale=pol.disagree_scale,
     )
     return pol, info
+
+
+def _combine_text(disagree_scale: float | None) -> str:
+    text = "mean of the members' clipped deterministic actions"
+    if disagree_scale is not None:
+        text += f", times 1 / (1 + (spread / {disagree_scale:g})^2)"
+    return text + ", then gate and envelope"
 
 
 #: Gate settings that act only on the applied residual, not on the policy's input (the
@@ -504,12 +548,19 @@ OUTPUT_STAGE_KEYS = (
 )
 
 
-def write_ensemble(out: str, members: list[str], gate: dict | None = None) -> dict:
+def write_ensemble(
+    out: str,
+    members: list[str],
+    gate: dict | None = None,
+    disagree_scale: float | None = None,
+) -> dict:
     """Write an ensemble agent directory ``out`` of the gated agent dirs ``members``
     (copied into ``out/member<k>/`` with their config, models and base gains); returns its
     config.  ``gate`` sets output-stage settings (:data:`OUTPUT_STAGE_KEYS`: the envelope
     and the hold, which never change what the policy sees) in every member's gate, e.g.
-    a hold added after training; it is recorded as ``gate_overrides``.  Refuses members
+    a hold added after training; it is recorded as ``gate_overrides``.
+    ``disagree_scale``: the fallback where the members disagree (:class:`EnsemblePolicy`;
+    None = off).  Refuses members
     that are not gated agents or that differ in gate or base gains (checked by loading the
     result)."""
     import shutil
@@ -519,6 +570,7 @@ def write_ensemble(out: str, members: list[str], gate: dict | None = None) -> di
     if not members:
         raise ValueError("ensemble: give at least one member directory")
     gate = dict(gate or {})
+    disagree_scale = _check_disagree(disagree_scale)
     bad = sorted(set(gate) - set(OUTPUT_STAGE_KEYS))
     if bad:
         raise ValueError(
@@ -546,12 +598,14 @@ def write_ensemble(out: str, members: list[str], gate: dict | None = None) -> di
         "kind": ENSEMBLE_KIND,
         "members": names,
         "member_sources": [os.path.abspath(m) for m in members],
-        "combine": "mean of the members' clipped deterministic actions, then gate and envelope",
+        "combine": _combine_text(disagree_scale),
         "gate_overrides": gate,
     }
+    if disagree_scale is not None:
+        cfg["disagree_scale"] = disagree_scale
     with open(os.path.join(out, AF.CONFIG), "w") as f:
         json.dump(cfg, f, indent=1)
-    load_ensemble_agent(out, cfg)  # validates gate configs and base gains
+    load_ensemble_agent(out, cfg)  # validates gate configs, base gains and disagree_scale
     return cfg
 
 
@@ -575,6 +629,9 @@ def add_parser(subparsers):
     p.add_argument("--gate", action="append", default=[], metavar="KEY=VALUE",
                    help="set an output-stage gate setting in every member (repeatable): "
                    + ", ".join(OUTPUT_STAGE_KEYS))  # fmt: skip
+    p.add_argument("--disagree-scale", type=float, default=None, metavar="S",
+                   help="fall back towards the base law where the members disagree: the "
+                   "mean action times 1/(1 + (spread/S)^2) (default: off)")  # fmt: skip
     p.set_defaults(handler=_run_ensemble)
     return p
 
@@ -586,12 +643,9 @@ def _run_ensemble(args) -> int:
     for m in args.members:
         if not os.path.isfile(os.path.join(m, "config.json")):
             raise CLIError(f"{m}: not an agent directory (no config.json)")
-    gate = parse_sets(args.gate, "--gate")
-    for key, val in gate.items():
-        if isinstance(val, bool) or not isinstance(val, (int, float)):
-            raise CLIError(f"--gate: {key} must be a number, got {val!r}")
+    gate = parse_sets(args.gate, "--gate")  # values are checked by GateConfig.from_dict
     try:
-        cfg = write_ensemble(args.out, list(args.members), gate)
+        cfg = write_ensemble(args.out, list(args.members), gate, args.disagree_scale)
     except ValueError as exc:
         raise CLIError(str(exc)) from exc
     print(f"wrote {args.out}: ensemble of {len(cfg['members'])} members")

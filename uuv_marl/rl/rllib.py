@@ -99,18 +99,34 @@ DEFAULTS: dict[str, Any] = {
     # PPO has no running reward normaliser; the failure penalty comes in one step)
     "reward_scale": 1.0,
     "reward_clip": None,
+    # True: SB3 VecNormalize's running reward normaliser in the vector env (the reward over
+    # the running std of the gamma-discounted return, then reward_clip), as the SB3 agents
+    # train with (uuv_marl.envs.vector, reward_norm_gamma)
+    "reward_norm": False,
+    # True: a fixed observation normaliser, clip((obs - mean) / std, +-10), with the
+    # statistics of the analytic law's own rollouts (uuv_marl.envs.vector.base_law_obs_stats),
+    # saved in config.json and applied at evaluation too (RLlib's PPO has none of its own)
+    "obs_norm": False,
     "gamma": 0.99,
     "lambda_": 0.95,
     "clip_param": 0.2,
     "vf_loss_coeff": 0.5,
     "entropy_coeff": 0.0,
     "grad_clip": 0.5,
+    # RLlib's clip mode: "global_norm" (one norm over all of the module's gradients, so a
+    # large value-loss gradient shrinks the policy's step too, as in SB3), "norm" (each
+    # parameter tensor on its own: policy and value heads clipped apart) or "value"
+    "grad_clip_by": "global_norm",
     "vf_clip_param": 1e6,
     "fcnet_hiddens": [64, 64],
     "log_std_init": -1.0,
     "eval_episodes": 8,
     "eval_seed0": 10_000,
 }
+
+
+#: RLlib's gradient clipping modes (``AlgorithmConfig.training(grad_clip_by=...)``)
+GRAD_CLIP_MODES = ("global_norm", "norm", "value")
 
 
 def require_ray():
@@ -132,11 +148,14 @@ def _env_kwargs(cfg) -> dict:
     }
 
 
-def _reward_kwargs(cfg) -> dict:
-    """The vector envs' reward scaling (``reward_scale``, ``reward_clip``) of ``cfg``."""
+def _vector_kwargs(cfg) -> dict:
+    """The vector envs' reward scaling (``reward_scale``, ``reward_clip``,
+    ``reward_norm_gamma``) and observation map (``obs_norm``) of ``cfg``."""
     return {
         "reward_scale": float(cfg.get("reward_scale", 1.0)),
         "reward_clip": cfg.get("reward_clip"),
+        "reward_norm_gamma": cfg.get("reward_norm_gamma"),
+        "obs_norm": cfg.get("obs_norm"),
     }
 
 
@@ -147,7 +166,7 @@ def make_batched_env(cfg):
 
     return VehicleVectorEnv(
         num_envs=cfg.get("num_envs"), overrides=cfg.get("overrides"), **_env_kwargs(cfg),
-        **_reward_kwargs(cfg),
+        **_vector_kwargs(cfg),
     )  # fmt: skip
 
 
@@ -158,7 +177,7 @@ def make_grouped_env(cfg):
 
     return GroupedVehicleVectorEnv(
         num_envs=cfg.get("num_envs"), overrides=cfg.get("overrides"), **_env_kwargs(cfg),
-        **_reward_kwargs(cfg),
+        **_vector_kwargs(cfg),
     )  # fmt: skip
 
 
@@ -209,8 +228,16 @@ def check_hyperparams(hp: dict | None) -> dict:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= h["lr"]:
             raise ValueError(f"lr_final: must be a number in [0, lr = {h['lr']:g}], got {v!r}")
     h["reward_scale"] = _pos(h["reward_scale"], "reward_scale")
+    h["grad_clip"] = _pos(h["grad_clip"], "grad_clip")
+    if h["grad_clip_by"] not in GRAD_CLIP_MODES:
+        raise ValueError(
+            f"grad_clip_by: must be one of {list(GRAD_CLIP_MODES)}, got {h['grad_clip_by']!r}"
+        )
     if h["reward_clip"] is not None:
         h["reward_clip"] = _pos(h["reward_clip"], "reward_clip")
+    for key in ("reward_norm", "obs_norm"):
+        if not isinstance(h[key], bool):
+            raise ValueError(f"{key}: must be true or false, got {h[key]!r}")
     return h
 
 
@@ -256,13 +283,23 @@ def build_config(
         raise ValueError(f"num_env_runners: must be >= 0, got {num_env_runners}")
     register_envs()
     env_config = {"scenario": name, "mode": mode, "alpha": float(alpha), "overrides": overrides}
-    scaled = h["reward_scale"] != 1.0 or h["reward_clip"] is not None
-    if scaled and path == "naive":
+    scaled = h["reward_scale"] != 1.0 or h["reward_clip"] is not None or h["reward_norm"]
+    if (scaled or h["obs_norm"]) and path == "naive":
         raise ValueError(
-            "reward_scale / reward_clip: only the vector env paths ('grouped', 'batched') "
-            "scale rewards; the naive PettingZoo path gives the scenario's reward as is"
+            "reward_scale / reward_clip / reward_norm / obs_norm: only the vector env paths "
+            "('grouped', 'batched') scale rewards and observations; the naive PettingZoo "
+            "path gives the scenario's as they are"
         )
-    env_config.update(reward_scale=h["reward_scale"], reward_clip=h["reward_clip"])
+    env_config.update(
+        reward_scale=h["reward_scale"],
+        reward_clip=h["reward_clip"],
+        reward_norm_gamma=float(h["gamma"]) if h["reward_norm"] else None,
+        obs_norm=None,
+    )
+    if h["obs_norm"]:
+        from uuv_marl.envs.vector import base_law_obs_stats
+
+        env_config["obs_norm"] = base_law_obs_stats(sc, seed=int(seed), overrides=overrides)
     lr: Any = float(h["lr"])
     if h["lr_final"] is not None:
         if timesteps is None:
@@ -338,6 +375,7 @@ def build_config(
         vf_loss_coeff=float(h["vf_loss_coeff"]),
         entropy_coeff=float(h["entropy_coeff"]),
         grad_clip=float(h["grad_clip"]),
+        grad_clip_by=str(h["grad_clip_by"]),
         vf_clip_param=float(h["vf_clip_param"]),
     )
     cfg = cfg.rl_module(
@@ -400,12 +438,21 @@ def zero_init_residual(algo, log_std_init: float = DEFAULTS["log_std_init"]) -> 
     return ids
 
 
-def module_policy(modules: dict, n_vehicles: int, per_agent: bool):
+def module_policy(modules: dict, n_vehicles: int, per_agent: bool, obs_norm: dict | None = None):
     """Deterministic policy fn ``obs (B·N, 29) -> actions (B·N, 3)`` from RL modules
-    (``{"default_policy": m}`` / ``{"shared": m}`` or ``{"uuv_i": m_i}``)."""
+    (``{"default_policy": m}`` / ``{"shared": m}`` or ``{"uuv_i": m_i}``); ``obs_norm``:
+    the observation map the modules were trained on (``{"mean", "std"}``), if any."""
     import torch
 
+    if obs_norm is not None:
+        from uuv_marl.envs.observation import OBS_CLIP
+
+        mean = np.asarray(obs_norm["mean"], dtype=np.float32)
+        inv = np.float32(1.0) / np.asarray(obs_norm["std"], dtype=np.float32)
+
     def act(module, obs):
+        if obs_norm is not None:
+            obs = np.clip((np.asarray(obs, dtype=np.float32) - mean) * inv, -OBS_CLIP, OBS_CLIP)
         with torch.no_grad():
             out = module.forward_inference({"obs": torch.as_tensor(obs, dtype=torch.float32)})
             dist = module.get_inference_action_dist_cls().from_logits(out["action_dist_inputs"])
@@ -541,6 +588,7 @@ def train(
             hp=h,
             timesteps=timesteps,
         )
+        obs_norm = cfg.env_config.get("obs_norm")
         algo = cfg.build_algo()
         module_ids = zero_init_residual(algo, float(h["log_std_init"]))
         analytic = run_episodes(sc, seeds, None)
@@ -552,9 +600,55 @@ def train(
         best = np.inf
         best_step = None
 
+        def write_conf(status: str, steps: int, iters: int, wall_s: float) -> dict:
+            """``config.json`` (status "running" after each new best, "done" at the end),
+            so a run cut short still leaves a loadable agent (its best checkpoint)."""
+            import ray
+
+            conf = {
+                "agent_kind": AGENT_KIND,
+                "backend": "rllib",
+                "command": command,
+                "scenario": sc.name,
+                "overrides": overrides,
+                "algo": "ppo",
+                "mode": mode,
+                "alpha": float(alpha),
+                "seed": seed,
+                "n_envs": cfg.uuv_marl["n_envs"],
+                "n_vehicles": N,
+                "env_path": path,
+                "per_agent_policies": per_agent,
+                "module_ids": sorted(module_ids),
+                "checkpoint": "checkpoint",
+                "best_checkpoint": "best_checkpoint",
+                "num_env_runners": num_env_runners,
+                "address": address,
+                "status": status,
+                "timesteps": steps,
+                "iterations": iters,
+                "wall_time_s": wall_s,
+                "timesteps_per_s": steps / wall_s if wall_s > 0 else None,
+                "hyperparams": h,
+                "obs_norm": obs_norm,
+                "versions": {"ray": ray.__version__, "torch": torch.__version__},
+                "eval": {
+                    "seeds": seeds,
+                    "analytic": {k: analytic[k] for k in METRIC_KEYS},
+                    "analytic_cost": analytic["mean_cost"],
+                    "best_cost": float(best),
+                    "best_timesteps": best_step,
+                    "history": history,
+                },
+                "shared_policy": None if per_agent else "one policy shared by all vehicles",
+            }
+            with open(os.path.join(out, "config.json"), "w") as f:
+                json.dump(conf, f, indent=1)
+            return conf
+
         def evaluate(steps: int) -> None:
             nonlocal best, best_step
-            pol = module_policy(_learner_modules(algo), N, per_agent)
+            pol = module_policy(_learner_modules(algo), N, per_agent, obs_norm)
             m = run_episodes(sc, seeds, pol, mode=mode, alpha=alpha)
             rec = {
                 "timesteps": steps,
@@ -567,6 +661,7 @@ def train(
             if m["mean_cost"] < best:
                 best, best_step, star = m["mean_cost"], steps, "  *best*"
                 algo.save_to_path(os.path.join(out, "best_checkpoint"))
+                write_conf("running", steps, it, time.time() - t0)
             print(
                 f"[rllib eval {steps}] cost {m['mean_cost']:.4g} (analytic "
                 f"{analytic['mean_cost']:.4g}, ratio {m['mean_cost'] / analytic['mean_cost']:.3f})"
@@ -596,45 +691,7 @@ def train(
         algo.stop()
     finally:
         stop_ray(tmp)
-    import ray
-
-    conf = {
-        "agent_kind": AGENT_KIND,
-        "backend": "rllib",
-        "command": command,
-        "scenario": sc.name,
-        "overrides": overrides,
-        "algo": "ppo",
-        "mode": mode,
-        "alpha": float(alpha),
-        "seed": seed,
-        "n_envs": cfg.uuv_marl["n_envs"],
-        "n_vehicles": N,
-        "env_path": path,
-        "per_agent_policies": per_agent,
-        "module_ids": sorted(module_ids),
-        "checkpoint": "checkpoint",
-        "best_checkpoint": "best_checkpoint",
-        "num_env_runners": num_env_runners,
-        "address": address,
-        "timesteps": steps,
-        "iterations": it,
-        "wall_time_s": wall,
-        "timesteps_per_s": steps / wall if wall > 0 else None,
-        "hyperparams": h,
-        "versions": {"ray": ray.__version__, "torch": torch.__version__},
-        "eval": {
-            "seeds": seeds,
-            "analytic": {k: analytic[k] for k in METRIC_KEYS},
-            "analytic_cost": analytic["mean_cost"],
-            "best_cost": float(best),
-            "best_timesteps": best_step,
-            "history": history,
-        },
-        "shared_policy": None if per_agent else "one policy shared by all vehicles",
-    }
-    with open(os.path.join(out, "config.json"), "w") as f:
-        json.dump(conf, f, indent=1)
+    conf = write_conf("done", steps, it, wall)
     return conf
 
 
@@ -719,11 +776,14 @@ def load_agent(d: str, cfg: dict, which: str | None = None):
     )
     if ckpt is None:
         raise FileNotFoundError(f"no RLlib checkpoint ({', '.join(map(str, names))}) in {d}")
-    root = os.path.join(ckpt, "learner_group", "learner", "rl_module")
+    # absolute: RLModule.from_checkpoint reads it as a pyarrow URI ("runs/x" has no scheme)
+    root = os.path.join(os.path.abspath(ckpt), "learner_group", "learner", "rl_module")
     mods = {mid: RLModule.from_checkpoint(os.path.join(root, mid)) for mid in cfg["module_ids"]}
     for m in mods.values():
         m.eval()
-    pol = module_policy(mods, int(cfg["n_vehicles"]), bool(cfg.get("per_agent_policies")))
+    pol = module_policy(
+        mods, int(cfg["n_vehicles"]), bool(cfg.get("per_agent_policies")), cfg.get("obs_norm")
+    )
     info = {
         "algo": "rllib_ppo",
         "base_gains": None,
