@@ -406,13 +406,12 @@ def _run_selection(args: argparse.Namespace) -> int:
     for flag in ("direct_agent", "tuned", "duration"):
         if getattr(args, flag) is not None:
             raise CLIError(f"--{flag.replace('_', '-')} is not supported with --selection")
-    if not os.path.exists(args.agent):
-        raise CLIError(f"agent not found: {args.agent}")
+    fn, info, _ = _load_agents(args)["residual"]
     seed0 = S.DEFAULT_EPISODE_SEEDS[0] if args.seed0 is None else int(args.seed0)
     n_ep = len(S.DEFAULT_EPISODE_SEEDS) if args.episodes is None else int(args.episodes)
     try:
         rec = S.score_agent(
-            load_agent(args.agent),
+            (fn, info),
             args.selection,
             n_draws=args.draws or S.DEFAULT_DRAWS,
             episode_seeds=tuple(range(seed0, seed0 + n_ep)),
