@@ -55,9 +55,22 @@ def test_hyperparams_schedule_and_reward_scaling(tmp_path, capsys):
     assert cfg.env_config["reward_scale"] == 0.01 and cfg.env_config["reward_clip"] == 100.0
     env = R.make_grouped_env({**cfg.env_config, "num_envs": 1})
     assert (env.reward_scale, env.reward_clip) == (0.01, 100.0)
-    assert R.build_config("paper_v0", n_envs=1).lr == 3e-4  # default: constant
-    # reward_norm: the env's running normaliser with the learner's gamma (off by default)
-    assert R.build_config("paper_v0", n_envs=1).env_config["reward_norm_gamma"] is None
+    # the default schedule decays to 0 over train's timesteps; without them lr is constant
+    assert R.build_config("paper_v0", n_envs=1).lr == 3e-4
+    assert R.build_config("paper_v0", n_envs=1, timesteps=9).lr == [[0, 3e-4], [9, 0.0]]
+    assert R.build_config("paper_v0", n_envs=1, hp={"lr_final": None}, timesteps=9).lr == 3e-4
+    # reward_norm: the env's running normaliser with the learner's gamma, and the clip at
+    # 100 after it (SB3's VecNormalize), on by default on the vector paths ...
+    env_cfg = R.build_config("paper_v0", n_envs=1).env_config
+    assert (env_cfg["reward_norm_gamma"], env_cfg["reward_clip"]) == (0.99, 100.0)
+    off = R.build_config("paper_v0", n_envs=1, hp={"reward_norm": False, "reward_clip": None})
+    assert (off.env_config["reward_norm_gamma"], off.env_config["reward_clip"]) == (None, None)
+    # ... and off on the naive path, which has no normaliser (asking for one is an error)
+    assert R.check_hyperparams({}, "naive")["reward_norm"] is False
+    assert R.check_hyperparams({}, "naive")["reward_clip"] is None
+    assert (
+        R.build_config("paper_v0", path="naive", n_envs=1).env_config["reward_norm_gamma"] is None
+    )
     cfg = R.build_config("paper_v0", n_envs=1, hp={"reward_norm": True, "gamma": 0.98})
     assert cfg.env_config["reward_norm_gamma"] == 0.98
     env = R.make_grouped_env({**cfg.env_config, "num_envs": 1})

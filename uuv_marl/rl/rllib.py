@@ -85,7 +85,8 @@ RAY_HINT = "pip install 'uuv-marl[rllib]'"
 AGENT_KIND = "rllib"
 
 #: PPO defaults of the RLlib backend (the SB3 defaults of agents/hyperparams/ppo.yml where
-#: RLlib has the same knob).
+#: RLlib has the same knob, SB3's VecNormalize reward normaliser included).  The naive
+#: path overrides the reward keys with :data:`NAIVE_DEFAULTS`.
 DEFAULTS: dict[str, Any] = {
     "n_envs": 16,
     "rollout_fragment_length": 256,
@@ -93,16 +94,18 @@ DEFAULTS: dict[str, Any] = {
     "num_epochs": 5,
     "lr": 3e-4,
     # learning-rate schedule: lr_final None keeps lr constant; a number decays lr linearly
-    # to it over the run's timesteps (RLlib's [[0, lr], [T, lr_final]] schedule)
-    "lr_final": None,
-    # rewards the learner sees: clip(reward_scale * r, -reward_clip, reward_clip) (RLlib's
-    # PPO has no running reward normaliser; the failure penalty comes in one step)
+    # to it over the run's timesteps (RLlib's [[0, lr], [T, lr_final]] schedule; SB3's
+    # lin_3e-4).  build_config without timesteps (sampling only) keeps the default constant
+    "lr_final": 0.0,
+    # rewards the learner sees: clip(norm(reward_scale * r), -reward_clip, reward_clip)
     "reward_scale": 1.0,
-    "reward_clip": None,
+    # 100 after the normaliser, as SB3's clip_reward: the failure penalty (100 x the
+    # remaining steps, in one step) stays large but bounded
+    "reward_clip": 100.0,
     # True: SB3 VecNormalize's running reward normaliser in the vector env (the reward over
-    # the running std of the gamma-discounted return, then reward_clip), as the SB3 agents
-    # train with (uuv_marl.envs.vector, reward_norm_gamma)
-    "reward_norm": False,
+    # the running std of the gamma-discounted return), as the SB3 agents train with
+    # (uuv_marl.envs.vector, reward_norm_gamma); RLlib's PPO has none of its own
+    "reward_norm": True,
     # True: a fixed observation normaliser, clip((obs - mean) / std, +-10), with the
     # statistics of the analytic law's own rollouts (uuv_marl.envs.vector.base_law_obs_stats),
     # saved in config.json and applied at evaluation too (RLlib's PPO has none of its own)
@@ -124,6 +127,10 @@ DEFAULTS: dict[str, Any] = {
     "eval_seed0": 10_000,
 }
 
+
+#: The reward keys on the naive path, RLlib's multi-agent runner over the PettingZoo env,
+#: which gives the scenario's rewards as they are (setting them there is an error).
+NAIVE_DEFAULTS: dict[str, Any] = {"reward_norm": False, "reward_clip": None}
 
 #: RLlib's gradient clipping modes (``AlgorithmConfig.training(grad_clip_by=...)``)
 GRAD_CLIP_MODES = ("global_norm", "norm", "value")
@@ -212,16 +219,17 @@ def _per_agent_mapping(agent_id, episode=None, **kwargs):
 
 
 # ---------------------------------------------------------------------------- config
-def check_hyperparams(hp: dict | None) -> dict:
-    """:data:`DEFAULTS` updated with ``hp``; ValueError naming an unknown key or a bad
-    value of the schedule / reward-scaling keys."""
+def check_hyperparams(hp: dict | None, path: str = "grouped") -> dict:
+    """:data:`DEFAULTS` (with :data:`NAIVE_DEFAULTS` on the naive ``path``) updated with
+    ``hp``; ValueError naming an unknown key, a bad value of the schedule / reward-scaling
+    keys, or a reward / observation scaling asked of the naive path."""
     from uuv_marl.validators import _pos
 
     hp = dict(hp or {})
     unknown = sorted(set(hp) - set(DEFAULTS))
     if unknown:
         raise ValueError(f"RLlib hyperparameters: unknown {unknown}; allowed: {sorted(DEFAULTS)}")
-    h = {**DEFAULTS, **hp}
+    h = {**DEFAULTS, **(NAIVE_DEFAULTS if path == "naive" else {}), **hp}
     _pos(h["lr"], "lr")
     if h["lr_final"] is not None:
         v = h["lr_final"]
@@ -238,6 +246,13 @@ def check_hyperparams(hp: dict | None) -> dict:
     for key in ("reward_norm", "obs_norm"):
         if not isinstance(h[key], bool):
             raise ValueError(f"{key}: must be true or false, got {h[key]!r}")
+    scaled = h["reward_scale"] != 1.0 or h["reward_clip"] is not None or h["reward_norm"]
+    if (scaled or h["obs_norm"]) and path == "naive":
+        raise ValueError(
+            "reward_scale / reward_clip / reward_norm / obs_norm: only the vector env paths "
+            "('grouped', 'batched') scale rewards and observations; the naive PettingZoo "
+            "path (per-agent policies) gives the scenario's as they are"
+        )
     return h
 
 
@@ -261,7 +276,9 @@ def build_config(
     the PettingZoo env; shared ``"shared"`` module, or one module per vehicle with
     ``per_agent``).  The train batch is ``rollout_fragment_length`` × B × N vehicle steps
     per env runner on every path.  ``timesteps`` (vehicle steps) is the end of the
-    learning-rate schedule when ``hp["lr_final"]`` is set.  ``hp`` keys: :data:`DEFAULTS`."""
+    learning-rate schedule (``lr_final``; without timesteps the default schedule is off and
+    lr constant, an lr_final given in ``hp`` is an error).  ``hp`` keys: :data:`DEFAULTS`
+    (:data:`NAIVE_DEFAULTS` on the naive path)."""
     require_ray()
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
@@ -272,7 +289,7 @@ def build_config(
         raise ValueError(f"path: unknown {path!r}; allowed: {list(PATHS)}")
     if per_agent and path != "naive":
         raise ValueError("per_agent: per-agent policies need path='naive' (RLlib multi-agent)")
-    h = check_hyperparams(hp)
+    h = check_hyperparams(hp, path)
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     name = sc.name if isinstance(scenario, str) else scenario
     N = sc.n_vehicles
@@ -283,13 +300,6 @@ def build_config(
         raise ValueError(f"num_env_runners: must be >= 0, got {num_env_runners}")
     register_envs()
     env_config = {"scenario": name, "mode": mode, "alpha": float(alpha), "overrides": overrides}
-    scaled = h["reward_scale"] != 1.0 or h["reward_clip"] is not None or h["reward_norm"]
-    if (scaled or h["obs_norm"]) and path == "naive":
-        raise ValueError(
-            "reward_scale / reward_clip / reward_norm / obs_norm: only the vector env paths "
-            "('grouped', 'batched') scale rewards and observations; the naive PettingZoo "
-            "path gives the scenario's as they are"
-        )
     env_config.update(
         reward_scale=h["reward_scale"],
         reward_clip=h["reward_clip"],
@@ -301,7 +311,7 @@ def build_config(
 
         env_config["obs_norm"] = base_law_obs_stats(sc, seed=int(seed), overrides=overrides)
     lr: Any = float(h["lr"])
-    if h["lr_final"] is not None:
+    if h["lr_final"] is not None and (timesteps is not None or "lr_final" in (hp or {})):
         if timesteps is None:
             raise ValueError("lr_final: a learning-rate schedule needs timesteps (its end)")
         lr = [[0, lr], [int(timesteps), float(h["lr_final"])]]
@@ -560,14 +570,14 @@ def train(
 
     if timesteps < 1:
         raise ValueError(f"timesteps: must be >= 1, got {timesteps}")
-    h = check_hyperparams(hp)
+    path = env_path or ("naive" if per_agent else "grouped")
+    h = check_hyperparams(hp, path)
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     if overrides:
         sc = sc.replace(**overrides)
     N = sc.n_vehicles
     n_eval = int(eval_episodes if eval_episodes is not None else h["eval_episodes"])
     seeds = list(range(int(h["eval_seed0"]), int(h["eval_seed0"]) + n_eval))
-    path = env_path or ("naive" if per_agent else "grouped")
     os.makedirs(out, exist_ok=True)
     out = os.path.abspath(out)
     tmp = start_ray(address)
@@ -728,7 +738,8 @@ def run_cli(args) -> int:
             raise CLIError(f"--duration must be > 0, got {args.duration:g}")
         overrides = {"sim.duration": float(args.duration)}
     try:
-        hp = check_hyperparams(parse_sets(args.set))
+        hp = parse_sets(args.set)
+        check_hyperparams(hp, "naive" if args.per_agent_policies else "grouped")
     except ValueError as exc:
         raise CLIError(f"--set: {exc}") from None
     cmd = "uuv-marl " + " ".join(shlex.quote(a) for a in sys.argv[1:])
