@@ -259,3 +259,32 @@ def _modules_of(out, cfg):
     root = out / "best_checkpoint" / "learner_group" / "learner" / "rl_module"
     mods = {mid: RLModule.from_checkpoint(str(root / mid)) for mid in cfg["module_ids"]}
     return mods, int(cfg["n_vehicles"])
+
+
+#: The CPU that wrote agents/rllib_ppo's report (vendor, torch CPU capability).
+RLLIB_REPORT_CPU = ("AuthenticAMD", "AVX2")
+
+
+@pytest.mark.slow
+def test_shipped_rllib_agent():
+    """agents/rllib_ppo re-measured on its held-out seeds: the committed report (1e-9 on the
+    CPU type that wrote it, 2e-2 elsewhere: torch's float32 kernels) and the issue-13
+    target, at least 50 % below the paper-gain law."""
+    import torch
+    from conftest import OTHER_CPU_REL, cpu_vendor
+
+    from uuv_marl.rl.evaluate import load_agent, run_episodes
+    from uuv_marl.scenario import load_scenario
+
+    root = os.path.join(os.path.dirname(__file__), "..", "agents", "rllib_ppo")
+    with open(os.path.join(root, "eval_paper_disturbed_v0.json")) as f:
+        rep = json.load(f)
+    fn, info = load_agent(root)
+    assert info["algo"] == "rllib_ppo" and info["model"].endswith("best_checkpoint")
+    m = run_episodes(load_scenario("paper_disturbed_v0"), rep["seeds"], fn,
+                     mode=info["mode"], alpha=info["alpha"])  # fmt: skip
+    same = (cpu_vendor(), torch.backends.cpu.get_cpu_capability()) == RLLIB_REPORT_CPU
+    want = rep["policies"]["residual"]
+    assert m["mean_cost"] == pytest.approx(want["mean_cost"], rel=1e-9 if same else OTHER_CPU_REL)
+    analytic = rep["policies"]["analytic"]["mean_cost"]
+    assert m["mean_cost"] <= 0.5 * analytic, (m["mean_cost"], analytic)
