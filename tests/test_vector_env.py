@@ -258,9 +258,8 @@ def test_reward_norm_restarts_returns_at_episode_end(grouped):
 def test_obs_norm_is_the_fixed_affine_map(grouped):
     """obs_norm: every observation is clip((o − mean)/std, ±10) of the plain env's, on the
     same trajectory (rewards and episode ends untouched), resets included."""
-    from uuv_marl.envs.vector import base_law_obs_stats
-
     from uuv_marl.envs.observation import IX
+    from uuv_marl.envs.vector import base_law_obs_stats
 
     stats = base_law_obs_stats("paper_disturbed_v0", num_envs=2, steps=50, seed=1)
     stats["std"][IX.y1] = 1e-3  # so that the clip at ±10 is reached
