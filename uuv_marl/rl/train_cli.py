@@ -106,8 +106,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default=[],
         help="override a hyperparameter (YAML value; dotted keys for nested ones, e.g. "
         "gate.e0_m=1.0); repeatable. With --distribution: the keys of the hyperparameter "
-        "block; with --backend rllib: lr, lr_final, reward_scale, reward_clip, ... "
-        "(uuv_marl.rl.rllib.DEFAULTS)",
+        "block; with --backend rllib: lr, lr_final (default 0: linear decay), "
+        "reward_norm (default true: SB3's reward normaliser), reward_clip (default 100), "
+        "obs_norm, ... (uuv_marl.rl.rllib.DEFAULTS)",
     )
     p.add_argument("--no-progress", action="store_true")
     o = p.add_argument_group(
