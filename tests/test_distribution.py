@@ -322,7 +322,7 @@ def test_p_full_puts_draws_at_the_reference_magnitudes():
     assert (v1.p_full, v2.p_full) == (0.0, 0.3)
     full_text = ", ".join(f"{k} 1.00" for k in ("limits", "noise", "current", "mismatch",
                                                   "comm", "init"))  # fmt: skip
-    n, n_full = 200, 0
+    n, n_full = 40, 0  # 40 draws: ~2 min without numba's JIT (the CI's nojit stage)
     for s in range(n):
         d = v2.sample(s)
         if full_text in d.description:
@@ -332,8 +332,8 @@ def test_p_full_puts_draws_at_the_reference_magnitudes():
             assert dist.current.speed == ref.current.speed
             assert dist.comm.dropout == ref.comm.dropout and dist.comm.delay == ref.comm.delay
             assert dist.limits.T_x == ref.limits.T_x
-    # binomial(200, 0.24): mean 48, sd 6
-    assert 30 <= n_full <= 66, n_full
+    # binomial(40, 0.24): mean 9.6, sd 2.7; p_full ignored gives 0, p_full = 1 about 32
+    assert 3 <= n_full <= 17, n_full
     with pytest.raises(DistributionError, match=r"disturbances.p_full"):
         with open(v2.source, "rb") as fh:
             data = tomllib.load(fh)
