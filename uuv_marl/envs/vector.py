@@ -93,6 +93,7 @@ from gymnasium.vector.utils import batch_space
 from gymnasium.wrappers.utils import RunningMeanStd
 
 from uuv_marl.envs.batch import BatchEnv
+from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
 from uuv_marl.residual import MODES
 from uuv_marl.scenario import Scenario, load_scenario
 from uuv_marl.validators import _num, _pos
@@ -104,6 +105,7 @@ __all__ = [
     "make_vehicle_vector_env",
     "base_law_obs_stats",
     "check_obs_norm",
+    "ObsMap",
 ]
 
 #: Gymnasium id registered by ``import uuv_marl`` (``vector_entry_point`` only).
@@ -183,10 +185,8 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
         self._rng = np.random.default_rng()
         self._autoreset = np.zeros(self.B, dtype=bool)
         self._started = False
-        self.obs_norm = None if obs_norm is None else check_obs_norm(obs_norm, self.env.obs_dim)
-        if self.obs_norm is not None:
-            self._obs_mean = np.asarray(self.obs_norm["mean"], dtype=np.float32)
-            self._obs_inv = np.float32(1.0) / np.asarray(self.obs_norm["std"], dtype=np.float32)
+        self._obs_map = None if obs_norm is None else ObsMap(obs_norm, self.env.obs_dim)
+        self.obs_norm = None if self._obs_map is None else self._obs_map.stats
         #: running variance of the discounted returns (``reward_norm_gamma``), or None
         self.return_rms = None if self.reward_norm_gamma is None else RunningMeanStd()
         self._ret = np.zeros((self.B, self.N))
@@ -255,11 +255,7 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
 
     def _normalize_obs(self, obs: np.ndarray) -> np.ndarray:
         """``obs_norm`` applied in place (module doc); obs unchanged when it is off."""
-        if self.obs_norm is not None:
-            obs -= self._obs_mean
-            obs *= self._obs_inv
-            np.clip(obs, -self.env.obs_clip, self.env.obs_clip, out=obs)
-        return obs
+        return obs if self._obs_map is None else self._obs_map(obs)
 
     def _normalize_reward(self, rew: np.ndarray, autoreset: np.ndarray, done: np.ndarray):
         """``rew`` (B, N) ← rew / sqrt(Var[R] + 1e-8) in place (``reward_norm_gamma``,
@@ -392,6 +388,23 @@ def check_obs_norm(obs_norm, dim: int) -> dict:
             raise ValueError(f"obs_norm.std: entry {int(np.flatnonzero(v <= 0)[0])} must be > 0")
         out[key] = v.tolist()
     return out
+
+
+class ObsMap:
+    """The ``obs_norm`` map ``clip((o − mean) / std, ±OBS_CLIP)`` (module doc), one
+    implementation for the env and for policies evaluated on it; ``stats`` is the checked
+    ``{"mean", "std"}``.  ``__call__`` overwrites and returns its float32 argument."""
+
+    def __init__(self, obs_norm, dim: int = OBS_DIM):
+        self.stats = check_obs_norm(obs_norm, dim)
+        self._mean = np.asarray(self.stats["mean"], dtype=np.float32)
+        self._inv = np.float32(1.0) / np.asarray(self.stats["std"], dtype=np.float32)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        obs -= self._mean
+        obs *= self._inv
+        np.clip(obs, -OBS_CLIP, OBS_CLIP, out=obs)
+        return obs
 
 
 def base_law_obs_stats(

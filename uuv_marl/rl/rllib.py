@@ -454,15 +454,13 @@ def module_policy(modules: dict, n_vehicles: int, per_agent: bool, obs_norm: dic
     the observation map the modules were trained on (``{"mean", "std"}``), if any."""
     import torch
 
-    if obs_norm is not None:
-        from uuv_marl.envs.observation import OBS_CLIP
+    from uuv_marl.envs.vector import ObsMap
 
-        mean = np.asarray(obs_norm["mean"], dtype=np.float32)
-        inv = np.float32(1.0) / np.asarray(obs_norm["std"], dtype=np.float32)
+    obs_map = None if obs_norm is None else ObsMap(obs_norm)
 
     def act(module, obs):
-        if obs_norm is not None:
-            obs = np.clip((np.asarray(obs, dtype=np.float32) - mean) * inv, -OBS_CLIP, OBS_CLIP)
+        if obs_map is not None:
+            obs = obs_map(np.array(obs, dtype=np.float32))  # a copy: the map works in place
         with torch.no_grad():
             out = module.forward_inference({"obs": torch.as_tensor(obs, dtype=torch.float32)})
             dist = module.get_inference_action_dist_cls().from_logits(out["action_dist_inputs"])
