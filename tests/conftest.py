@@ -50,3 +50,22 @@ def cpu_vendor() -> str | None:
     from uuv_marl.bench import cpuinfo_field
 
     return cpuinfo_field("vendor_id")
+
+
+def pytest_collection_modifyitems(config, items):
+    """``@pytest.mark.jit_only`` tests are skipped when numba's JIT is disabled.
+
+    Uncompiled, the kernels run as plain Python, ~5x slower; the CI runs the default suite
+    a second time that way to check the plain-Python kernels.  Tests marked ``jit_only``
+    exercise logic outside the kernels (scenario draws, suite files, searches, training
+    bookkeeping) on many draws or full-length episodes: uncompiled they would re-check the
+    same Python at 1-4 min each, so they run in the compiled stage only.
+    """
+    import numba
+
+    if not numba.config.DISABLE_JIT:
+        return
+    skip = pytest.mark.skip(reason="jit_only: runs in the compiled stage (numba JIT disabled)")
+    for item in items:
+        if item.get_closest_marker("jit_only") is not None:
+            item.add_marker(skip)

@@ -87,6 +87,7 @@ def test_forced_vehicle_count(dist):
         dist.sample(-1)
 
 
+@pytest.mark.jit_only
 def test_ranges_are_covered(draws, dist):
     kinds = {sc.vehicles[0].path.kind for sc in draws}
     assert kinds == set(PATH_KINDS)
@@ -133,6 +134,7 @@ def test_ranges_are_covered(draws, dist):
     assert max(currents) > 0.2  # magnitudes reach up to the reference, not just "on/off"
 
 
+@pytest.mark.jit_only
 def test_every_draw_is_valid_and_followable(draws, dist):
     for sc in draws:
         CommGraph(np.asarray(sc.coordination.adjacency))  # strongly connected
@@ -269,6 +271,7 @@ def _pinned() -> dict:
         return json.load(f)
 
 
+@pytest.mark.jit_only
 @pytest.mark.parametrize("name, group", PINNED_GROUPS)
 def test_draws_are_pinned(name, group):
     import json
@@ -314,6 +317,7 @@ def json_copy(x):
     return json.loads(json.dumps(x))
 
 
+@pytest.mark.jit_only
 def test_p_full_puts_draws_at_the_reference_magnitudes():
     """mixed_v2 = mixed_v1 + p_full 0.3: about 0.8 x 0.3 of its draws have every disturbance
     at level 1 (the description lists the levels), and the rest of each draw is mixed_v1's

@@ -139,6 +139,30 @@ def test_output_stage_gate_settings_only(tmp_path, capsys):
     assert "cannot be changed after training" in capsys.readouterr().err
 
 
+def test_axis_scale_after_training_scales_only_the_applied_residual(tmp_path):
+    """axis_scale is an output-stage setting: the policy's input (its own clipped action,
+    not the scaled residual, is fed back) and its action are unchanged; the applied residual
+    scales per axis."""
+    full = load_agent(str(_member()))[0]
+    out = tmp_path / "e"
+    sc = [0.5, 0.25, 1.0]
+    cfg = write_ensemble(str(out), [str(_member())], {"axis_scale": sc})
+    assert cfg["gate_overrides"] == {"axis_scale": sc}
+    half = load_agent(str(out))[0]
+    assert half.cfg.axis_scale == (0.5, 0.25, 1.0)
+    ratio = np.asarray(sc) / np.asarray(full.cfg.axis_scale)
+    obs = _obs(n=6)
+    full.reset(len(obs[0]))
+    half.reset(len(obs[0]))
+    for o in obs:
+        a, b = full(o), half(o)
+        np.testing.assert_allclose(b, a * ratio, rtol=1e-12, atol=1e-15)
+    assert np.abs(a).max() > 0  # the comparison is not between zeros
+    args = ["ensemble", "--out", str(tmp_path / "z"), str(_member())]
+    assert main([*args, "--gate", "axis_scale=[0.5, 0.25, 1]"]) == 0
+    assert load_agent(str(tmp_path / "z"))[0].cfg.axis_scale == (0.5, 0.25, 1.0)
+
+
 def test_disagreement_falls_back_towards_the_base_law(tmp_path, capsys):
     """disagree_scale σ: the mean action times 1 / (1 + s²/σ²), s the members' RMS spread;
     members that agree (two copies) are not scaled; σ is saved, loaded and checked."""

@@ -72,6 +72,7 @@ _TUNED_V0 = {"k1": 5.943073362145859, "k2": 3.4418642368159422, "eps1": 24.52632
              "K_scale": 0.3506078211373258}  # fmt: skip
 
 
+@pytest.mark.jit_only
 @pytest.mark.parametrize("seed", [200110, 200120, 200128])
 def test_guard_removes_early_pitch_limit_failures(seed):
     sc = load_distribution("mixed_v1").sample(seed)

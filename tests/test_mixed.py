@@ -68,6 +68,7 @@ def test_unknown_n_and_bad_weights_are_rejected():
         _env(slots=())
 
 
+@pytest.mark.jit_only
 def test_same_seed_identical_different_seed_differs():
     a_obs, a_rew = _rollout(_env(seed=3, overrides=SHORT), 45)
     b_obs, b_rew = _rollout(_env(seed=3, overrides=SHORT), 45)
@@ -76,6 +77,7 @@ def test_same_seed_identical_different_seed_differs():
     assert not np.array_equal(a_obs, c_obs)
 
 
+@pytest.mark.jit_only
 def test_episode_end_infos_and_redraw_keeps_n():
     v = _env(overrides=SHORT)
     v.reset()
@@ -121,6 +123,7 @@ def test_abs_error_shaping_lowers_reward_by_true_errors():
     assert (err > 0).all()
 
 
+@pytest.mark.jit_only
 def test_base_cost_normalization_scales_each_slots_reward_by_its_base_law_cost():
     off, on = _env(seed=3), _env(seed=3, base_cost_normalization=True)
     o_off, r_off = _rollout(off, 30)
@@ -141,6 +144,7 @@ def test_base_cost_normalization_scales_each_slots_reward_by_its_base_law_cost()
     assert on.describe()["base_cost_normalization"] is True
 
 
+@pytest.mark.jit_only
 def test_base_law_cost_is_the_analytic_laws_episode_cost():
     sc = load_scenario("paper_v0")  # deterministic: the episode seeds do not matter
     assert base_law_cost(sc, 7) == pytest.approx(run_episodes(sc, [1])["mean_cost"], rel=1e-12)

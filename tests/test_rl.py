@@ -105,6 +105,7 @@ def _train_eval(tmp_path, extra=()):
     return out
 
 
+@pytest.mark.jit_only
 def test_train_evaluate_cli_smoke(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # no agents/tuned/ here: analytic_tuned is skipped
     out = _train_eval(tmp_path)

@@ -6,13 +6,9 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-import numba  # noqa: E402
-
 # Full-length mixed_v1 episodes (90-200 s of simulated time): about 4 min of the CI's
 # uncompiled stage for code that only wraps run_episodes; the compiled stage runs them.
-pytestmark = pytest.mark.skipif(
-    bool(numba.config.DISABLE_JIT), reason="full-length episodes: run with the JIT only"
-)
+pytestmark = pytest.mark.jit_only
 
 from uuv_marl.cli import main  # noqa: E402
 from uuv_marl.rl.evaluate import load_agent  # noqa: E402

@@ -26,6 +26,7 @@ def _m(cost, fail=0.0, ss=(0.0, 0.0)):
     }
 
 
+@pytest.mark.jit_only
 def test_heldout_v1_is_heldout_v0_with_the_mixed_v1_tuned_gains():
     v0, v1 = load_suite("heldout_v0"), load_suite("heldout_v1")
     key = [(e.scenario.name, e.kind, tuple(e.seeds)) for e in v0.entries()]
@@ -36,6 +37,7 @@ def test_heldout_v1_is_heldout_v0_with_the_mixed_v1_tuned_gains():
     assert tuned["distribution"] == "mixed_v1" and tuned["gains"]["pitch_guard_deg"] > 0
 
 
+@pytest.mark.jit_only
 def test_heldout_v2_is_heldout_v1_with_the_guarded_tuned_law():
     v1, v2 = load_suite("heldout_v1"), load_suite("heldout_v2")
     key = [(e.scenario.name, e.kind, tuple(e.seeds)) for e in v1.entries()]
@@ -45,6 +47,7 @@ def test_heldout_v2_is_heldout_v1_with_the_guarded_tuned_law():
     assert g2 == dict(g1, surge_guard_mps=0.5)  # same gains, the surge guard added
 
 
+@pytest.mark.jit_only
 def test_heldout_v3_is_heldout_v2_with_the_integral_los_tuned_law():
     v2, v3 = load_suite("heldout_v2"), load_suite("heldout_v3")
     key = [(e.scenario.name, e.kind, tuple(e.seeds)) for e in v2.entries()]
@@ -55,6 +58,7 @@ def test_heldout_v3_is_heldout_v2_with_the_integral_los_tuned_law():
     assert g["pitch_guard_deg"] == 45.0 and g["surge_guard_mps"] == 0.5
 
 
+@pytest.mark.jit_only
 def test_heldout_v0_covers_bundled_and_heldout_draws():
     suite = load_suite("heldout_v0")
     assert set(suite.bundled) == set(list_scenarios())

@@ -27,6 +27,7 @@ def test_units_cover_disjoint_seed_batches(units):
     assert all(sc.duration == 4.0 for sc, _ in units)
 
 
+@pytest.mark.jit_only
 def test_fixed_seed_is_deterministic_and_paper_gains_come_first(units):
     a = tune(units, 4, storage=None, search_seed=3, progress=False)
     b = tune(units, 4, storage=None, search_seed=3, progress=False)
@@ -41,6 +42,7 @@ def test_fixed_seed_is_deterministic_and_paper_gains_come_first(units):
     assert [x["gains"] for x in c["candidates"][1:]] != [x["gains"] for x in a["candidates"][1:]]
 
 
+@pytest.mark.jit_only
 def test_resumes_from_storage(units, tmp_path):
     url = f"sqlite:///{tmp_path / 'study.db'}"
     first = tune(units, 3, storage=url, study_name="s", search_seed=0, progress=False)
@@ -59,6 +61,7 @@ def test_resumes_from_storage(units, tmp_path):
         tune(units[:1], 1, storage=url, study_name="s", progress=False)
 
 
+@pytest.mark.jit_only
 def test_distribution_cli_writes_gains_that_load(tmp_path, capsys):
     out = tmp_path / "mixed.json"
     args = ["tune", "--distribution", "mixed_v0", "--scenarios", "2", "--episodes", "2"]

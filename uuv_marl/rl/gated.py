@@ -537,8 +537,11 @@ def _combine_text(disagree_scale: float | None) -> str:
 
 
 #: Gate settings that act only on the applied residual, not on the policy's input (the
-#: envelope and the hold): the ones ``write_ensemble(gate=...)`` may set after training.
+#: per-axis authority, the envelope and the hold): the ones ``write_ensemble(gate=...)``
+#: may set after training.  (The policy sees its own clipped action ``a_prev``, not the
+#: scaled residual, so ``axis_scale`` is one of them.)
 OUTPUT_STAGE_KEYS = (
+    "axis_scale",
     "du_start_mps",
     "du_stop_mps",
     "rate_start_radps",
@@ -628,7 +631,8 @@ def add_parser(subparsers):
     p.add_argument("--out", required=True, metavar="DIR", help="ensemble directory to write")
     p.add_argument("--gate", action="append", default=[], metavar="KEY=VALUE",
                    help="set an output-stage gate setting in every member (repeatable): "
-                   + ", ".join(OUTPUT_STAGE_KEYS))  # fmt: skip
+                   + ", ".join(OUTPUT_STAGE_KEYS)
+                   + "; axis_scale takes a list: 'axis_scale=[0.5, 0.25, 1]'")  # fmt: skip
     p.add_argument("--disagree-scale", type=float, default=None, metavar="S",
                    help="fall back towards the base law where the members disagree: the "
                    "mean action times 1/(1 + (spread/S)^2) (default: off)")  # fmt: skip
