@@ -10,6 +10,7 @@ pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
 
+from uuv_marl.envs.reward import TERM_NAMES  # noqa: E402
 from uuv_marl.rl.episodes import run_episodes  # noqa: E402
 from uuv_marl.rl.gated import (  # noqa: E402
     FEATURE_DIM,
@@ -121,6 +122,29 @@ def test_abs_error_shaping_lowers_reward_by_true_errors():
     err = np.concatenate([np.abs(e.extra[0, :, 3]) + np.abs(e.extra[0, :, 4]) for e in b.slots])
     assert np.allclose(ra - rb, 2.0 * err, rtol=1e-5, atol=1e-4)
     assert (err > 0).all()
+
+
+def test_coord_weight_adds_the_coordination_cost_term():
+    """coord_weight c: the reward loses c times the step's coordination cost term, nothing
+    else changes (the same trajectory: the shaping does not act on the plant)."""
+    rng = np.random.default_rng(3)
+    a, b = _env(seed=5, slots=(3, 4, 5)), _env(seed=5, slots=(3, 4, 5), coord_weight=1.5)
+    a.reset(), b.reset()
+    seen = 0.0
+    for _ in range(40):
+        act = rng.uniform(-1, 1, (12, 3)).astype(np.float32)
+        oa, ra, _, _ = a.step(act)
+        ob, rb, _, _ = b.step(act)
+        np.testing.assert_array_equal(oa, ob)
+        coord = np.concatenate([-e.terms[0, :, TERM_NAMES.index("coordination")] for e in b.slots])
+        # the rewards are float32: each difference carries up to one rounding of each
+        tol = 2 * np.finfo(np.float32).eps * np.maximum(np.abs(ra), np.abs(rb)) + 1e-9
+        assert (np.abs((ra - rb) - 1.5 * coord) <= tol).all()
+        seen = max(seen, coord.max())
+    assert seen > 0  # the term was not zero throughout
+    assert b.describe()["coord_weight"] == 1.5
+    with pytest.raises(ValueError, match="coord_weight must be a finite number >= 0"):
+        _env(seed=5, slots=(3,), coord_weight=-1.0)
 
 
 @pytest.mark.jit_only

@@ -24,7 +24,9 @@ Action Space / Observation Space / Rewards
 Training-only shaping
     ``action_penalty`` w subtracts w·Σ a_j²; ``abs_error_weight`` w subtracts
     w·(|y1| + |z1|) of the *true* path-frame errors, so that a constant 1 m bias is not
-    nearly free next to the quadratic transient cost.  Neither is part of the scenario cost
+    nearly free next to the quadratic transient cost; ``coord_weight`` c subtracts c times
+    the step's own coordination cost term, so the learner weighs coordination (1 + c)
+    times as much as the scenario cost does.  None of them is part of the scenario cost
     (``episode_cost_terms``), which evaluation and model selection use.
 
 Base-cost normalization (``base_cost_normalization=True``)
@@ -74,6 +76,8 @@ from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
 from uuv_marl.envs.reward import TERM_NAMES
 from uuv_marl.rl.vec_env import EMPTY_INFO
 from uuv_marl.scenario import Scenario, load_scenario
+
+_COORD = TERM_NAMES.index("coordination")
 
 __all__ = [
     "MixedVecEnv",
@@ -179,6 +183,7 @@ class MixedVecEnv(VecEnv):
         seed: int | None = None,
         action_penalty: float = 0.0,
         abs_error_weight: float = 0.0,
+        coord_weight: float = 0.0,
         overrides: dict | None = None,
         history_limit: int = 10_000,
         base_cost_normalization: bool = False,
@@ -189,7 +194,8 @@ class MixedVecEnv(VecEnv):
         bad = [n for n in slot_vehicles if not 1 <= n <= 64]
         if bad:
             raise ValueError(f"slot_vehicles: N must be in [1, 64], got {bad}")
-        for name, v in (("action_penalty", action_penalty), ("abs_error_weight", abs_error_weight)):
+        for name, v in (("action_penalty", action_penalty), ("abs_error_weight", abs_error_weight),
+                        ("coord_weight", coord_weight)):  # fmt: skip
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
         self.source = source
@@ -199,6 +205,7 @@ class MixedVecEnv(VecEnv):
         self.base_gains = base_gains
         self.action_penalty = float(action_penalty)
         self.abs_error_weight = float(abs_error_weight)
+        self.coord_weight = float(coord_weight)
         self.overrides = dict(overrides or {})
         self.base_cost_normalization = bool(base_cost_normalization)
         self._base_cost_cache: dict[tuple, float] = {}
@@ -305,6 +312,8 @@ class MixedVecEnv(VecEnv):
                 ex = env.extra[0]
                 err = np.abs(ex[:, 3]) + np.abs(ex[:, 4])
                 shape = shape + self.abs_error_weight * np.where(np.isfinite(err), err, 0.0)
+            if self.coord_weight > 0.0:
+                shape = shape - self.coord_weight * env.terms[0][:, _COORD]  # terms are −cost
             self._rew[o0:o1] = (r - shape) * self._scale[o0:o1]
             self._ep_shape[o0:o1] += shape
             if terminated[0] or truncated[0]:
@@ -383,6 +392,7 @@ class MixedVecEnv(VecEnv):
             "sub_envs": int(self.num_envs),
             "action_penalty": self.action_penalty,
             "abs_error_weight": self.abs_error_weight,
+            "coord_weight": self.coord_weight,
             "base_cost_normalization": self.base_cost_normalization,
             "norm_cost": NORM_COST if self.base_cost_normalization else None,
             "base_cost_episodes": BASE_COST_EPISODES if self.base_cost_normalization else None,

@@ -34,6 +34,7 @@ __all__ = ["train_mixed", "MIXED_KEYS"]
 MIXED_KEYS = (
     "gate",
     "abs_error_weight",
+    "coord_weight",
     "base_cost_normalization",
     "slot_vehicles",
     "slot_repeats",
@@ -260,6 +261,7 @@ def train_mixed(
         seed=seed,
         action_penalty=float(hp.get("action_penalty", 0.0)),
         abs_error_weight=abs_w,
+        coord_weight=float(hp.get("coord_weight", 0.0)),
         base_cost_normalization=bool(hp.get("base_cost_normalization", False)),
     )
     venv.seed(seed)
