@@ -42,6 +42,15 @@ def _obs(n=12, seed=0):
     return out
 
 
+def _obs_reset(*policies):
+    """The observations of :func:`_obs` and their row count, with ``policies`` reset for it."""
+    obs_seq = _obs()
+    n = obs_seq[0].shape[0]
+    for p in policies:
+        p.reset(n)
+    return obs_seq, n
+
+
 def _shifted_copy(src: Path, dst: Path, shift: float) -> Path:
     """A copy of agent ``src`` whose action head bias is shifted (another, different member)."""
     shutil.copytree(src, dst)
@@ -63,10 +72,7 @@ def test_one_member_is_the_member_and_two_average(tmp_path):
     e2, info2 = load_agent(str(tmp_path / "e2"))
     assert isinstance(e2, EnsemblePolicy) and info2["kind"] == "ensemble"
     assert info2["members"] == ["member0", "member1"] and info2["base_gains"] is not None
-    obs_seq = _obs()
-    n = obs_seq[0].shape[0]
-    for p in (p0, p1, e1, e2):
-        p.reset(n)
+    obs_seq, n = _obs_reset(p0, p1, e1, e2)
     differs = False
     for obs in obs_seq:
         a0, a1 = p0(obs), p1(obs)
@@ -151,9 +157,7 @@ def test_axis_scale_after_training_scales_only_the_applied_residual(tmp_path):
     half = load_agent(str(out))[0]
     assert half.cfg.axis_scale == (0.5, 0.25, 1.0)
     ratio = np.asarray(sc) / np.asarray(full.cfg.axis_scale)
-    obs = _obs(n=6)
-    full.reset(len(obs[0]))
-    half.reset(len(obs[0]))
+    obs, _ = _obs_reset(full, half)
     for o in obs:
         a, b = full(o), half(o)
         np.testing.assert_allclose(b, a * ratio, rtol=1e-12, atol=1e-15)
@@ -177,10 +181,7 @@ def test_disagreement_falls_back_towards_the_base_law(tmp_path, capsys):
     plain, _ = load_agent(str(tmp_path / "plain"))
     ens, info = load_agent(str(tmp_path / "d"))
     assert info["disagree_scale"] == 0.2 and plain.disagree_scale is None
-    obs_seq = _obs()
-    n = obs_seq[0].shape[0]
-    for p in (p0, e_same, plain, ens):
-        p.reset(n)
+    obs_seq, n = _obs_reset(p0, e_same, plain, ens)
     shrunk = False
     for obs in obs_seq:
         np.testing.assert_allclose(e_same(obs), p0(obs), rtol=0, atol=1e-12)
