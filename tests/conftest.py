@@ -35,12 +35,16 @@ ABS_FLOOR = 1e-9
 def learned_policy_rel() -> float:
     """Relative tolerance for re-measured learned-policy numbers: 1e-9 on a CPU like the one
     that wrote the reports, :data:`OTHER_CPU_REL` on others (see there)."""
+    return report_rel((REPORT_CPU_VENDOR, REPORT_CPU_CAPABILITY))
+
+
+def report_rel(written_on: tuple[str, str]) -> float:
+    """Relative tolerance for re-measuring a learned policy's report written on the CPU
+    ``written_on`` = (vendor, torch CPU capability): 1e-9 on that CPU type, else
+    :data:`OTHER_CPU_REL`."""
     import torch
 
-    same = (
-        cpu_vendor() == REPORT_CPU_VENDOR
-        and torch.backends.cpu.get_cpu_capability() == REPORT_CPU_CAPABILITY
-    )
+    same = (cpu_vendor(), torch.backends.cpu.get_cpu_capability()) == tuple(written_on)
     return 1e-9 if same else OTHER_CPU_REL
 
 

@@ -1,4 +1,4 @@
-"""The shipped generalist (agents/generalist, an ensemble of three gated residual policies)
+"""The shipped generalist (agents/generalist, an ensemble of six gated residual policies)
 re-measured on the heldout_v2 suite.
 
 Re-runs ``uuv-marl evaluate --agent agents/generalist --suite heldout_v2`` with the code on
@@ -23,6 +23,10 @@ REPORT = AGENT / "eval_heldout_v2.json"
 
 pytestmark = pytest.mark.slow
 
+#: The CPU that wrote the committed report (vendor, torch CPU capability; round 3's
+#: 6-member ensemble was evaluated on an AMD EPYC): 1e-9 there, conftest.OTHER_CPU_REL elsewhere.
+REPORT_CPU = ("AuthenticAMD", "AVX2")
+
 COMMITTED = json.loads(REPORT.read_text()) if REPORT.exists() else None
 #: summary keys whose target the committed report meets (asserted on the fresh numbers);
 #: the others are strict xfails
@@ -37,7 +41,10 @@ def fresh(tmp_path_factory):
     return json.loads(path.read_text())
 
 
-def test_committed_report_reproduces(fresh, learned_policy_rel):
+def test_committed_report_reproduces(fresh):
+    from conftest import report_rel
+
+    learned_policy_rel = report_rel(REPORT_CPU)
     assert COMMITTED is not None, f"missing {REPORT}"
     assert set(fresh["scenarios"]) == set(COMMITTED["scenarios"])
     keys = ("mean_cost", "failure_rate", "ss_abs_cross_track_m", "ss_abs_vertical_m")
@@ -55,7 +62,7 @@ def test_committed_report_reproduces(fresh, learned_policy_rel):
         if isinstance(want, float):
             assert abs(fresh["summary"][key] - want) <= tol, ("summary", key)
     agent = fresh["agents"]["residual"]
-    assert agent["kind"] == "ensemble" and agent["members"] == ["member0", "member1", "member2"]
+    assert agent["kind"] == "ensemble" and agent["members"] == [f"member{k}" for k in range(6)]
     assert fresh["tuned_file"].endswith("agents/tuned/mixed_v1_guards.json")
     gate = agent["gate"]
     assert gate["axis_scale"] == [1.0, 0.25, 1.0]

@@ -270,8 +270,7 @@ def test_shipped_rllib_agent():
     """agents/rllib_ppo re-measured on its held-out seeds: the committed report (1e-9 on the
     CPU type that wrote it, 2e-2 elsewhere: torch's float32 kernels) and the issue-13
     target, at least 50 % below the paper-gain law."""
-    import torch
-    from conftest import OTHER_CPU_REL, cpu_vendor
+    from conftest import report_rel
 
     from uuv_marl.rl.evaluate import load_agent, run_episodes
     from uuv_marl.scenario import load_scenario
@@ -283,8 +282,7 @@ def test_shipped_rllib_agent():
     assert info["algo"] == "rllib_ppo" and info["model"].endswith("best_checkpoint")
     m = run_episodes(load_scenario("paper_disturbed_v0"), rep["seeds"], fn,
                      mode=info["mode"], alpha=info["alpha"])  # fmt: skip
-    same = (cpu_vendor(), torch.backends.cpu.get_cpu_capability()) == RLLIB_REPORT_CPU
     want = rep["policies"]["residual"]
-    assert m["mean_cost"] == pytest.approx(want["mean_cost"], rel=1e-9 if same else OTHER_CPU_REL)
+    assert m["mean_cost"] == pytest.approx(want["mean_cost"], rel=report_rel(RLLIB_REPORT_CPU))
     analytic = rep["policies"]["analytic"]["mean_cost"]
     assert m["mean_cost"] <= 0.5 * analytic, (m["mean_cost"], analytic)

@@ -166,6 +166,7 @@ def test_tiny_suite_run_analytic_only(tmp_path):
     pv, pd = res["scenarios"]["paper_v0"], res["scenarios"]["paper_disturbed_v0"]
     assert (pv["kind"], pv["episodes"], pv["deterministic"]) == ("clean", 1, True)
     assert (pd["kind"], pd["episodes"], pd["seeds"]) == ("disturbed", 2, [1000, 1001])
+    assert not (tmp_path / "suite_vs_tuned.png").exists()  # no residual, nothing to plot
     for rep in res["scenarios"].values():
         assert set(rep["policies"]) == {"analytic", "analytic_tuned"}
         assert rep["duration_s"] == 3.0
@@ -192,6 +193,7 @@ def test_tiny_suite_run(tmp_path, agent):
         assert rep["duration_s"] == 62.0
         for m in rep["policies"].values():
             assert "ss_abs_cross_track_m" in m and "ss_abs_vertical_m" in m
+    assert (tmp_path / "suite_vs_tuned.png").stat().st_size > 0
     r = pv["policies"]["residual"]
     assert r["ss_abs_cross_track_m"] > 0
     assert res["summary"] == summarize(res["scenarios"]) | {"targets": res["summary"]["targets"]}
@@ -206,3 +208,47 @@ def test_single_scenario_json_has_ss_keys(tmp_path):
     assert main([*args, "--json", str(out), "--no-plots"]) == 0
     m = json.loads(out.read_text())["policies"]["analytic"]
     assert m["ss_abs_cross_track_m"] >= 0 and m["ss_abs_vertical_m"] >= 0
+
+
+def _fake_report(costs):
+    def pol(c):
+        return {"mean_cost": c}
+
+    return {
+        "suite": "fake",
+        "scenarios": {
+            name: {"kind": kind, "policies": {"analytic_tuned": pol(100.0), "residual": pol(c)}}
+            for name, (kind, c) in costs.items()
+        },
+    }
+
+
+def test_suite_plot_bars_are_the_cost_ratios(tmp_path, monkeypatch):
+    """write_suite_plot draws one bar per scenario and report, of length residual/tuned − 1,
+    ordered by the first report."""
+    from matplotlib.axes import Axes
+
+    from uuv_marl.rl import evaluate
+
+    a = _fake_report({"s_loss": ("disturbed", 150.0), "s_gain": ("disturbed", 40.0),
+                      "s_clean": ("clean", 90.0)})  # fmt: skip
+    b = _fake_report({"s_loss": ("disturbed", 500.0), "s_gain": ("disturbed", 70.0),
+                      "s_clean": ("clean", 100.0)})  # fmt: skip
+    widths = []
+    real_barh = Axes.barh
+
+    def spy(self, y, w, **kw):
+        widths.append([float(v) for v in w])
+        return real_barh(self, y, w, **kw)
+
+    monkeypatch.setattr(Axes, "barh", spy)
+    out = evaluate.write_suite_plot({"a": a, "b": b}, tmp_path / "p.png")
+    assert (tmp_path / "p.png").stat().st_size > 0 and out.endswith("p.png")
+    # ordered by a: s_gain (-0.6), s_clean (-0.1), s_loss (+0.5)
+    assert widths == [pytest.approx([-0.6, -0.1, 0.5]), pytest.approx([-0.3, 0.0, 4.0])]
+    bad = _fake_report({"s": ("disturbed", 1.0)})
+    del bad["scenarios"]["s"]["policies"]["residual"]
+    with pytest.raises(ValueError, match="report 'x', scenario s: needs the 'residual'"):
+        evaluate.write_suite_plot({"x": bad}, tmp_path / "q.png")
+    with pytest.raises(ValueError, match="no reports"):
+        evaluate.write_suite_plot({}, tmp_path / "r.png")

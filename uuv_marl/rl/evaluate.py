@@ -20,6 +20,7 @@ import json
 import os
 import sys
 import time
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -208,6 +209,66 @@ def write_plots(policies: dict[str, dict], out_prefix: str, title: str) -> list[
     fig.savefig(p, dpi=110)
     written.append(p)
     return written
+
+
+def write_suite_plot(reports: Mapping[str, Mapping[str, Any]], out: str | os.PathLike) -> str:
+    """One bar per suite scenario: the residual's mean cost against ``analytic_tuned``
+    (cost ratio − 1; the issue's target is ≤ 0 on every disturbed scenario), for one or
+    more suite reports ``{label: report}`` (the JSON of ``evaluate --suite``) side by side.
+    Scenarios are ordered by the first report's value; the x axis is linear in [−1, 1] and
+    logarithmic beyond, so a single large loss does not flatten the rest.  Returns ``out``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import FuncFormatter
+
+    from uuv_marl.rl.suite import cost_ratio
+
+    if not reports:
+        raise ValueError("write_suite_plot: no reports given")
+    ratios: dict[str, dict[str, float]] = {}
+    kinds: dict[str, str] = {}
+    for label, rep in reports.items():
+        ratios[label] = {}
+        for name, sc in rep["scenarios"].items():
+            pol = sc["policies"]
+            if "residual" not in pol or "analytic_tuned" not in pol:
+                raise ValueError(
+                    f"write_suite_plot: report {label!r}, scenario {name}: needs the "
+                    "'residual' and 'analytic_tuned' policies (evaluate --agent ... --suite)"
+                )
+            ratios[label][name] = cost_ratio(
+                pol["residual"]["mean_cost"], pol["analytic_tuned"]["mean_cost"]
+            )
+            kinds[name] = sc["kind"]
+    first = next(iter(ratios.values()))
+    names = sorted(first, key=lambda n: first[n])
+    n_rep = len(ratios)
+    h = 0.8 / n_rep
+    fig = Figure(figsize=(8.0, 1.6 + 0.22 * len(names) * max(1.0, 0.6 * n_rep)))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    y = np.arange(len(names), dtype=float)
+    for k, (label, r) in enumerate(ratios.items()):
+        vals = [r.get(n, np.nan) for n in names]
+        ax.barh(y + (k - (n_rep - 1) / 2) * h, vals, height=h, label=label)
+    ax.set_yticks(y, [f"{n} (clean)" if kinds[n] == "clean" else n for n in names], fontsize=7)
+    ax.axvline(0.0, color="k", lw=1)
+    ax.set_xscale("symlog", linthresh=1.0)
+    finite = [v for r in ratios.values() for v in r.values() if np.isfinite(v)] or [0.0]
+    lo, hi = min(min(finite), -0.05), max(max(finite), 0.05)
+    ax.set_xlim(lo * 1.08, hi * 1.15)
+    steps = (-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0)
+    ax.set_xticks([t for t in steps if lo * 1.08 <= t <= hi * 1.15])
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{100 * v:+.0f} %"))
+    ax.set_xlabel("residual cost against analytic_tuned (target ≤ 0 on disturbed scenarios)")
+    ax.grid(True, axis="x", alpha=0.3)
+    suite = next(iter(reports.values())).get("suite", "suite")
+    ax.set_title(f"{suite}: cost against the tuned law, per scenario")
+    if n_rep > 1:
+        ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    return str(out)
 
 
 # ---------------------------------------------------------------------------------------
@@ -485,6 +546,11 @@ def _run_suite(args: argparse.Namespace) -> int:
     )
     if args.json:
         _write_json(args.json, result)
+        if not args.no_plots and "summary" in result:
+            png = write_suite_plot(
+                {"residual": result}, os.path.splitext(args.json)[0] + "_vs_tuned.png"
+            )
+            print(f"wrote {png}")
     return 0
 
 

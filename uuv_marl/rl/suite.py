@@ -210,7 +210,8 @@ def suite_from_dict(data: Mapping[str, Any], source: str = "") -> Suite:
 # --------------------------------------------------------------------------------------
 
 
-def _ratio(a: float, b: float) -> float:
+def cost_ratio(a: float, b: float) -> float:
+    """a / b − 1, the relative cost the summary keys use (NaN for b = 0)."""
     return a / b - 1.0 if b else math.nan
 
 
@@ -246,15 +247,15 @@ def summarize(scenarios: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
         ss_t = [tu.get(k) for k in _SS]
         if rep["kind"] == "clean":
             n_clean += 1
-            clean_an.append(_ratio(res["mean_cost"], an["mean_cost"]))
+            clean_an.append(cost_ratio(res["mean_cost"], an["mean_cost"]))
             if None in ss_r:
                 missing.append(name)
             else:
                 clean_ss.append(max(ss_r))
         elif rep["kind"] == "disturbed":
             n_dist += 1
-            dist_an.append(_ratio(res["mean_cost"], an["mean_cost"]))
-            dist_tu.append(_ratio(res["mean_cost"], tu["mean_cost"]))
+            dist_an.append(cost_ratio(res["mean_cost"], an["mean_cost"]))
+            dist_tu.append(cost_ratio(res["mean_cost"], tu["mean_cost"]))
             if None in ss_r or None in ss_t:
                 missing.append(name)
             else:
