@@ -285,7 +285,8 @@ examples:
 suite mode (--suite NAME|FILE, see envs/suites/heldout_v0.toml): every scenario of the suite,
 the suite's episodes per stochastic scenario (1 per deterministic one), analytic_tuned = the
 suite's tuned file (or --tuned) for every scenario; the JSON holds scenarios[name] (the
-single-scenario report) and a summary with the targets.
+single-scenario report) and a summary with the targets; with --agent, OUT_vs_tuned.png
+shows each scenario's residual cost against analytic_tuned (--no-plots skips it).
 """
 
 
