@@ -255,10 +255,10 @@ def write_suite_plot(reports: Mapping[str, Mapping[str, Any]], out: str | os.Pat
     ax.axvline(0.0, color="k", lw=1)
     ax.set_xscale("symlog", linthresh=1.0)
     finite = [v for r in ratios.values() for v in r.values() if np.isfinite(v)] or [0.0]
-    lo, hi = min(min(finite), -0.05), max(max(finite), 0.05)
-    ax.set_xlim(lo * 1.08, hi * 1.15)
+    lo, hi = min(min(finite), -0.05) * 1.08, max(max(finite), 0.05) * 1.15
+    ax.set_xlim(lo, hi)
     steps = (-1.0, -0.75, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0)
-    ax.set_xticks([t for t in steps if lo * 1.08 <= t <= hi * 1.15])
+    ax.set_xticks([t for t in steps if lo <= t <= hi])
     ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{100 * v:+.0f} %"))
     ax.set_xlabel("residual cost against analytic_tuned (target ≤ 0 on disturbed scenarios)")
     ax.grid(True, axis="x", alpha=0.3)
