@@ -147,6 +147,43 @@ def test_coord_weight_adds_the_coordination_cost_term():
         _env(seed=5, slots=(3,), coord_weight=-1.0)
 
 
+def test_coord_credit_adds_the_listeners_coordination_terms():
+    """coord_credit β: vehicle i's reward loses β times the coordination cost terms of the
+    vehicles that receive γ_i (j with i in N_j), read from each drawn scenario's graph;
+    the trajectory is unchanged.  Checked against neighbour lists walked by hand, on slots
+    whose graphs include a directed one (where listeners ≠ neighbours)."""
+    rng = np.random.default_rng(4)
+    slots = (3, 4, 5, 8)
+    a, b = _env(seed=6, slots=slots), _env(seed=6, slots=slots, coord_credit=0.7)
+    a.reset(), b.reset()
+    directed = [
+        any(j not in nb[i] for j in range(len(nb)) for i in nb[j])
+        for nb in (e.scenario.coordination.neighbours for e in b.slots)
+    ]
+    assert any(directed), "need a directed graph among the slots for this test to bite"
+    seen = 0.0
+    for _ in range(30):
+        act = rng.uniform(-1, 1, (sum(slots), 3)).astype(np.float32)
+        oa, ra, da, _ = a.step(act)
+        ob, rb, db, _ = b.step(act)
+        np.testing.assert_array_equal(oa, ob)
+        assert not da.any()
+        want = []
+        for e in b.slots:
+            cost = -e.terms[0, :, TERM_NAMES.index("coordination")]
+            nb = e.scenario.coordination.neighbours
+            for i in range(e.N):
+                want.append(sum(cost[j] for j in range(e.N) if i in nb[j]))
+        want = 0.7 * np.array(want)
+        tol = 2 * np.finfo(np.float32).eps * np.maximum(np.abs(ra), np.abs(rb)) + 1e-9
+        assert (np.abs((ra - rb) - want) <= tol).all()
+        seen = max(seen, want.max())
+    assert seen > 0
+    assert b.describe()["coord_credit"] == 0.7
+    with pytest.raises(ValueError, match="coord_credit must be a finite number >= 0"):
+        _env(seed=5, slots=(3,), coord_credit=float("nan"))
+
+
 @pytest.mark.jit_only
 def test_base_cost_normalization_scales_each_slots_reward_by_its_base_law_cost():
     off, on = _env(seed=3), _env(seed=3, base_cost_normalization=True)

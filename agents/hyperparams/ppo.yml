@@ -43,7 +43,9 @@ paper_disturbed_v0:
 # `uuv-marl train --distribution mixed_v0` (uuv_marl/rl/train_mixed.py): the gated
 # residual generalist.  Extra keys: gate (uuv_marl.rl.gated.GateConfig), abs_error_weight
 # (training-only w·(|y1|+|z1|) penalty), coord_weight (training-only: c times the
-# step's coordination cost term subtracted again, default 0), slot_vehicles x slot_repeats (one MixedVecEnv slot
+# step's coordination cost term subtracted again, default 0), coord_credit (training-only:
+# β times the coordination terms of the vehicles that receive the vehicle's γ, default 0;
+# uuv_marl/rl/mixed_vec_env.py, "Coordination credit"), slot_vehicles x slot_repeats (one MixedVecEnv slot
 # per entry), select_scenarios / select_episodes (model selection on the select seed range),
 # max_wall_s (stop after this wall time; 0 = no limit).
 mixed_v0:

@@ -26,8 +26,21 @@ Training-only shaping
     w·(|y1| + |z1|) of the *true* path-frame errors, so that a constant 1 m bias is not
     nearly free next to the quadratic transient cost; ``coord_weight`` c subtracts c times
     the step's own coordination cost term, so the learner weighs coordination (1 + c)
-    times as much as the scenario cost does.  None of them is part of the scenario cost
-    (``episode_cost_terms``), which evaluation and model selection use.
+    times as much as the scenario cost does; ``coord_credit`` β subtracts β times the
+    coordination cost terms of the vehicles that *listen* to the vehicle (every j with i in
+    N_j).  None of them is part of the scenario cost (``episode_cost_terms``), which
+    evaluation and model selection use.
+
+Coordination credit (``coord_credit``)
+    Vehicle j's coordination term is ``w·((D⁻¹Lγ)_j)²``: it depends on γ_j and on the γ of
+    j's neighbours.  So vehicle i's progress along its path moves its own term *and* the
+    terms of the vehicles that receive γ_i, while its own reward sees only the first: with
+    one shared policy and per-vehicle rewards each vehicle is trained to be selfish about
+    the formation.  With β = 1 vehicle i's reward holds every coordination term of the
+    scenario cost that γ_i enters directly, so the learner's per-vehicle returns add up to
+    the gradient of the scenario cost (the mean over vehicles) with respect to each
+    vehicle's own progress.  The listeners are read from the drawn scenario's graph, so a
+    directed ring credits one vehicle and a complete graph all others.
 
 Base-cost normalization (``base_cost_normalization=True``)
     Every reward of a slot's episode (shaping included) is multiplied by
@@ -59,7 +72,9 @@ Seeding
     scenario sequence and trajectories.
 
 Version History
-    v0: initial version.
+    v0: initial version; training-only options added since, each off by default (the
+    rewards are unchanged unless set): ``abs_error_weight``, ``coord_weight``,
+    ``base_cost_normalization``, ``coord_credit``.
 """
 
 from __future__ import annotations
@@ -168,6 +183,13 @@ class ScenarioListSource:
         return {"kind": "list", "scenarios": [sc.name for sc in self.scenarios]}
 
 
+def listener_matrix(sc: Scenario) -> np.ndarray:
+    """``M[i, j] = 1`` if vehicle j receives γ_i (i is one of j's neighbours), else 0: the
+    transpose of the scenario's adjacency pattern (``coord_credit``)."""
+    a = np.asarray(sc.coordination.adjacency, dtype=float)
+    return (a != 0.0).T.astype(float)
+
+
 class MixedVecEnv(VecEnv):
     """K scenario slots of fixed N each = Σ N_k SB3 sub-environments (see module doc)."""
 
@@ -184,6 +206,7 @@ class MixedVecEnv(VecEnv):
         action_penalty: float = 0.0,
         abs_error_weight: float = 0.0,
         coord_weight: float = 0.0,
+        coord_credit: float = 0.0,
         overrides: dict | None = None,
         history_limit: int = 10_000,
         base_cost_normalization: bool = False,
@@ -195,7 +218,7 @@ class MixedVecEnv(VecEnv):
         if bad:
             raise ValueError(f"slot_vehicles: N must be in [1, 64], got {bad}")
         for name, v in (("action_penalty", action_penalty), ("abs_error_weight", abs_error_weight),
-                        ("coord_weight", coord_weight)):  # fmt: skip
+                        ("coord_weight", coord_weight), ("coord_credit", coord_credit)):  # fmt: skip
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
         self.source = source
@@ -206,6 +229,9 @@ class MixedVecEnv(VecEnv):
         self.action_penalty = float(action_penalty)
         self.abs_error_weight = float(abs_error_weight)
         self.coord_weight = float(coord_weight)
+        self.coord_credit = float(coord_credit)
+        #: per slot: listeners[k][i, j] = 1 if vehicle j of slot k receives γ_i
+        self.listeners: list[np.ndarray | None] = [None] * len(slot_vehicles)
         self.overrides = dict(overrides or {})
         self.base_cost_normalization = bool(base_cost_normalization)
         self._base_cost_cache: dict[tuple, float] = {}
@@ -249,6 +275,7 @@ class MixedVecEnv(VecEnv):
             sc = sc.replace(**self.overrides)
         gains = self._gains_for(sc)
         self.slots[k] = BatchEnv(sc, batch_size=1, mode=self.mode, alpha=self.alpha, gains=gains)
+        self.listeners[k] = listener_matrix(sc)
         if self.base_cost_normalization:
             key = (sc.name, int(sseed), n)
             c = self._base_cost_cache.get(key)
@@ -314,6 +341,8 @@ class MixedVecEnv(VecEnv):
                 shape = shape + self.abs_error_weight * np.where(np.isfinite(err), err, 0.0)
             if self.coord_weight > 0.0:
                 shape = shape - self.coord_weight * env.terms[0][:, _COORD]  # terms are −cost
+            if self.coord_credit > 0.0:
+                shape = shape - self.coord_credit * (self.listeners[k] @ env.terms[0][:, _COORD])
             self._rew[o0:o1] = (r - shape) * self._scale[o0:o1]
             self._ep_shape[o0:o1] += shape
             if terminated[0] or truncated[0]:
@@ -393,6 +422,7 @@ class MixedVecEnv(VecEnv):
             "action_penalty": self.action_penalty,
             "abs_error_weight": self.abs_error_weight,
             "coord_weight": self.coord_weight,
+            "coord_credit": self.coord_credit,
             "base_cost_normalization": self.base_cost_normalization,
             "norm_cost": NORM_COST if self.base_cost_normalization else None,
             "base_cost_episodes": BASE_COST_EPISODES if self.base_cost_normalization else None,

@@ -35,6 +35,7 @@ MIXED_KEYS = (
     "gate",
     "abs_error_weight",
     "coord_weight",
+    "coord_credit",
     "base_cost_normalization",
     "slot_vehicles",
     "slot_repeats",
@@ -262,6 +263,7 @@ def train_mixed(
         action_penalty=float(hp.get("action_penalty", 0.0)),
         abs_error_weight=abs_w,
         coord_weight=float(hp.get("coord_weight", 0.0)),
+        coord_credit=float(hp.get("coord_credit", 0.0)),
         base_cost_normalization=bool(hp.get("base_cost_normalization", False)),
     )
     venv.seed(seed)
