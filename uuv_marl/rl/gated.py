@@ -421,14 +421,11 @@ class EnsemblePolicy(_GatedEvaluation):
         self._init_gate(cfg)
 
     def _action(self, feat: np.ndarray) -> np.ndarray:
-        if self.disagree_scale is None:
-            acc = np.zeros((feat.shape[0], 3))
-            for m in self.members:
-                acc += np.clip(m.raw_action(feat), -1.0, 1.0)
-            return acc / len(self.members)
         acts = np.stack([np.clip(m.raw_action(feat), -1.0, 1.0) for m in self.members])
         acts = acts.astype(np.float64)
         mean = acts.mean(axis=0)
+        if self.disagree_scale is None:
+            return mean
         s2 = np.square(acts - mean).mean(axis=(0, 2))
         return mean / (1.0 + s2 / self.disagree_scale**2)[:, None]
 
