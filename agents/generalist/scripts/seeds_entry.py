@@ -1,0 +1,81 @@
+"""Add one entry to agents/generalist/seeds.json from the runs' and ensembles' own files.
+
+Usage (from the repository root):
+
+    python agents/generalist/scripts/seeds_entry.py KEY "NOTE" \
+        --run GROUP:RUN_DIR [--run ...] --ensemble NAME:SELECTION_PREFIX [--ensemble ...]
+
+Every number comes from a file a command wrote: a run's ``config.json`` (command, steps,
+wall time, throughput, draws) and ``evaluations.json`` (its best selection score), and an
+ensemble's ``uuv-marl evaluate --selection`` JSONs ``PREFIX.mixed_v1.json`` and
+``PREFIX.mixed_v2.json`` (the selection rule's two scores and their mean).  Nothing is typed
+by hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+SEEDS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "seeds.json")
+
+
+def run_entry(group: str, d: str) -> dict:
+    with open(os.path.join(d, "config.json")) as f:
+        c = json.load(f)
+    with open(os.path.join(d, "evaluations.json")) as f:
+        h = json.load(f)["history"]
+    best = min(h, key=lambda e: e["cost_vs_base"])
+    return {
+        "seed": c["seed"],
+        "group": group,
+        "command": c["command"],
+        "timesteps": c["timesteps"],
+        "wall_time_s": c["wall_time_s"],
+        "timesteps_per_s": c.get("timesteps_per_s"),
+        "scenario_draws": c.get("scenario_draws"),
+        "best_selection_cost_vs_base": best["cost_vs_base"],
+        "best_timesteps": best["timesteps"],
+        "selection_history": [
+            [e["timesteps"], e["cost_vs_base"], e["worst_cost_vs_base"]] for e in h
+        ],
+    }
+
+
+def ensemble_entry(name: str, prefix: str) -> dict:
+    out: dict = {"name": name}
+    scores = []
+    for dist in ("mixed_v1", "mixed_v2"):
+        with open(f"{prefix}.{dist}.json") as f:
+            s = json.load(f)
+        out[dist] = {"cost_vs_base": s["cost_vs_base"], "worst_cost_vs_base": s["worst_cost_vs_base"],
+                     "max_ss_excess_m": s["max_ss_excess_m"], "file": os.path.basename(f.name)}  # fmt: skip
+        scores.append(s["cost_vs_base"])
+    out["rule_mean"] = sum(scores) / len(scores)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("key")
+    ap.add_argument("note")
+    ap.add_argument("--run", action="append", default=[], metavar="GROUP:DIR")
+    ap.add_argument("--ensemble", action="append", default=[], metavar="NAME:PREFIX")
+    a = ap.parse_args()
+    with open(SEEDS) as f:
+        seeds = json.load(f)
+    seeds[a.key] = {
+        "note": a.note,
+        "runs": [run_entry(*r.split(":", 1)) for r in a.run],
+        "ensembles": [ensemble_entry(*e.split(":", 1)) for e in a.ensemble],
+    }
+    with open(SEEDS, "w") as f:
+        json.dump(seeds, f, indent=1)
+        f.write("\n")
+
+
+if __name__ == "__main__":
+    main()
