@@ -21,7 +21,10 @@ ROOT = Path(__file__).resolve().parent.parent
 AGENT = ROOT / "agents" / "generalist"
 REPORT = AGENT / "eval_heldout_v2.json"
 
-pytestmark = pytest.mark.slow
+#: The suite re-measurement (33 scenarios, 20 episodes each, six policies) takes ~4 min on
+#: a quiet 2-core machine and took over 15 min on a slower one (2026-12-22, where the
+#: whole test stage ran ~3x slower): the default 900 s hang guard is too short for it.
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(2700)]
 
 #: The CPU that wrote the committed report (vendor, torch CPU capability; round 3's
 #: 6-member ensemble was evaluated on an AMD EPYC): 1e-9 there, conftest.OTHER_CPU_REL elsewhere.
