@@ -275,7 +275,8 @@ class MixedVecEnv(VecEnv):
             sc = sc.replace(**self.overrides)
         gains = self._gains_for(sc)
         self.slots[k] = BatchEnv(sc, batch_size=1, mode=self.mode, alpha=self.alpha, gains=gains)
-        self.listeners[k] = listener_matrix(sc)
+        if self.coord_credit > 0.0:
+            self.listeners[k] = listener_matrix(sc)
         if self.base_cost_normalization:
             key = (sc.name, int(sseed), n)
             c = self._base_cost_cache.get(key)
