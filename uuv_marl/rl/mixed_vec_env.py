@@ -56,6 +56,12 @@ Base-cost normalization (``base_cost_normalization=True``)
     (``disturbed_cost_vs_tuned``) and model selection (``cost_vs_base``) average.
     ``infos`` at episode end then also hold ``base_cost``.
 
+Prioritised draws
+    A source with ``wants_regret`` (:class:`~uuv_marl.rl.prioritized.PrioritizedSource`)
+    gets, at each episode end, the episode's regret ``cost / C_base − 1`` (scenario cost
+    per vehicle, failure penalty included, against :func:`base_law_cost` of the draw) via
+    ``source.record(N, seed, regret)``, and ``infos`` also hold ``regret``.
+
 Episode End
     As :class:`~uuv_marl.rl.vec_env.UUVVecEnv` (same ``infos`` contract:
     ``terminal_observation``, ``TimeLimit.truncated``, ``episode_cost_terms``, ``failure``,
@@ -234,6 +240,8 @@ class MixedVecEnv(VecEnv):
         self.listeners: list[np.ndarray | None] = [None] * len(slot_vehicles)
         self.overrides = dict(overrides or {})
         self.base_cost_normalization = bool(base_cost_normalization)
+        #: a source with ``record(n, seed, regret)`` gets each episode's cost / C_base − 1
+        self._wants_regret = bool(getattr(source, "wants_regret", False))
         self._base_cost_cache: dict[tuple, float] = {}
         self.render_mode = None
         self.history_limit = int(history_limit)
@@ -251,6 +259,7 @@ class MixedVecEnv(VecEnv):
         self._rew = np.zeros(self.num_envs, dtype=np.float32)
         self._scale = np.ones(self.num_envs)
         self.slot_base_cost: list[float | None] = [None] * len(slot_vehicles)
+        self._slot_cost = np.zeros(len(slot_vehicles))  # scenario cost so far, per vehicle
         self._actions = np.zeros((self.num_envs, 3))
 
     # ------------------------------------------------------------------ slots
@@ -277,7 +286,7 @@ class MixedVecEnv(VecEnv):
         self.slots[k] = BatchEnv(sc, batch_size=1, mode=self.mode, alpha=self.alpha, gains=gains)
         if self.coord_credit > 0.0:
             self.listeners[k] = listener_matrix(sc)
-        if self.base_cost_normalization:
+        if self.base_cost_normalization or self._wants_regret:
             key = (sc.name, int(sseed), n)
             c = self._base_cost_cache.get(key)
             if c is None:
@@ -285,8 +294,10 @@ class MixedVecEnv(VecEnv):
                 if len(self._base_cost_cache) < self.history_limit:
                     self._base_cost_cache[key] = c
             self.slot_base_cost[k] = c
-            o0, o1 = self.offsets[k], self.offsets[k + 1]
-            self._scale[o0:o1] = NORM_COST / max(c, BASE_COST_FLOOR)
+            if self.base_cost_normalization:
+                o0, o1 = self.offsets[k], self.offsets[k + 1]
+                self._scale[o0:o1] = NORM_COST / max(c, BASE_COST_FLOOR)
+        self._slot_cost[k] = 0.0
         self.slot_seed[k] = sseed
         self.n_draws += 1
         if len(self.slot_history) < self.history_limit:
@@ -345,6 +356,7 @@ class MixedVecEnv(VecEnv):
             if self.coord_credit > 0.0:
                 shape = shape - self.coord_credit * (self.listeners[k] @ env.terms[0][:, _COORD])
             self._rew[o0:o1] = (r - shape) * self._scale[o0:o1]
+            self._slot_cost[k] -= r.mean()
             self._ep_shape[o0:o1] += shape
             if terminated[0] or truncated[0]:
                 trunc = bool(truncated[0] and not terminated[0])
@@ -364,6 +376,12 @@ class MixedVecEnv(VecEnv):
                     }
                     if self.base_cost_normalization:
                         infos[o0 + i]["base_cost"] = self.slot_base_cost[k]
+                if self._wants_regret:
+                    c = max(self.slot_base_cost[k], BASE_COST_FLOOR)
+                    regret = self._slot_cost[k] / c - 1.0
+                    self.source.record(o1 - o0, self.slot_seed[k], regret)
+                    for i in range(o1 - o0):
+                        infos[o0 + i]["regret"] = regret
                 dones[o0:o1] = True
                 self._ep_shape[o0:o1] = 0.0
                 self._new_scenario(k)

@@ -42,6 +42,8 @@ MIXED_KEYS = (
     "select_scenarios",
     "select_episodes",
     "max_wall_s",
+    "prioritized",
+    "init_from",
 )
 
 
@@ -167,6 +169,42 @@ def _callbacks():
     return SelectCallback, WallClockStop
 
 
+#: gate keys set on trained policies after training (not compared by ``init_from``)
+_AFTER_TRAINING = ("hold_start", "hold_stop")
+
+
+def _init_from(src: str, venv, gate_cfg, kwargs: dict, seed: int, tb: str):
+    """Continue training from a trained run or ensemble member ``src`` (its best model and
+    VecNormalize statistics): the learning rate and clip range are this run's, the network,
+    optimiser state and normalizer statistics the source's.  The source's gate must be this
+    run's gate (same policy inputs and output stage)."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    files = {f: os.path.join(src, f) for f in (AF.BEST_MODEL, AF.BEST_VECNORMALIZE, AF.CONFIG)}
+    missing = [f for f, p in files.items() if not os.path.exists(p)]
+    if missing:
+        raise FileNotFoundError(f"init_from: {src} has no {', '.join(missing)}")
+    with open(files[AF.CONFIG]) as f:
+        src_gate = dict(json.load(f).get("agent") or {})
+    mine = gate_cfg.to_dict()
+    # the hold is set on trained members after training (``uuv-marl ensemble --gate``)
+    diff = sorted(k for k in set(src_gate) | set(mine)
+                  if k not in _AFTER_TRAINING and src_gate.get(k) != mine.get(k))  # fmt: skip
+    if diff:
+        raise ValueError("init_from: the source's gate differs from this run's in " + ", ".join(
+            f"{k} ({src_gate.get(k)!r} vs {mine.get(k)!r})" for k in diff) + "; give the same gate")  # fmt: skip
+    env = VecNormalize.load(files[AF.BEST_VECNORMALIZE], venv)
+    env.training = True
+    custom = {k: kwargs[k] for k in ("learning_rate", "clip_range") if k in kwargs}
+    if "learning_rate" in custom:
+        custom["lr_schedule"] = custom["learning_rate"]
+    model = PPO.load(files[AF.BEST_MODEL], env=env, device="cpu", custom_objects=custom,
+                     tensorboard_log=tb)  # fmt: skip
+    model.set_random_seed(seed)
+    return model, env
+
+
 def _write_json(path: str, data: dict) -> None:
     tmp = path + ".tmp"
     with open(tmp, "w") as f:
@@ -227,6 +265,19 @@ def train_mixed(
         else:
             hp[k] = v
     hp_used = dict(hp)
+    plr = hp.get("prioritized")
+    if plr:
+        if dist is None:
+            raise ValueError("prioritized: needs --distribution (a scenario list has no seeds)")
+        from uuv_marl.rl.prioritized import PRIORITIZED_DEFAULTS, PrioritizedSource
+
+        plr = {**PRIORITIZED_DEFAULTS, **(plr if isinstance(plr, dict) else {})}
+        unknown = sorted(set(plr) - set(PRIORITIZED_DEFAULTS))
+        if unknown:
+            raise ValueError(
+                f"prioritized: unknown keys {unknown}; allowed: {sorted(PRIORITIZED_DEFAULTS)}"
+            )
+        source = PrioritizedSource(dist, seed_ranges["train"], **plr)
     n_timesteps = int(timesteps if timesteps is not None else hp.get("n_timesteps", 1_000_000))
     alpha = float(hp.get("alpha", 1.0))
     if hp.get("mode", "residual") != "residual":
@@ -269,13 +320,17 @@ def train_mixed(
     venv.seed(seed)
     env = VecMonitor(GatedResidualWrapper(venv, gate_cfg))
     normalize = hp.get("normalize", True)
-    if normalize:
-        env = VecNormalize(env, **_vn_kwargs(normalize, kwargs))
     tb = os.path.join(out, "tb")
-    model = PPO(hp.get("policy", "MlpPolicy"), env, seed=seed, device="cpu", tensorboard_log=tb,
-                **kwargs)  # fmt: skip
-    if bool(hp.get("zero_init", True)):
-        zero_init_residual(model)
+    init_from = hp.get("init_from")
+    if init_from:
+        model, env = _init_from(str(init_from), env, gate_cfg, kwargs, seed, tb)
+    else:
+        if normalize:
+            env = VecNormalize(env, **_vn_kwargs(normalize, kwargs))
+        model = PPO(hp.get("policy", "MlpPolicy"), env, seed=seed, device="cpu",
+                    tensorboard_log=tb, **kwargs)  # fmt: skip
+        if bool(hp.get("zero_init", True)):
+            zero_init_residual(model)
 
     from uuv_marl.rl.selection import selection_set
 
@@ -355,6 +410,8 @@ def train_mixed(
         stopped_by_wall_clock=stop.stopped,
         status="done",
     )
+    if hasattr(source, "stats"):
+        cfg["prioritized_stats"] = source.stats()
     cfg["versions"] = _versions()
     _write_json(os.path.join(out, AF.CONFIG), cfg)
     env.close()
