@@ -47,7 +47,9 @@ paper_disturbed_v0:
 # β times the coordination terms of the vehicles that receive the vehicle's γ, default 0;
 # uuv_marl/rl/mixed_vec_env.py, "Coordination credit"), slot_vehicles x slot_repeats (one MixedVecEnv slot
 # per entry), select_scenarios / select_episodes (model selection on the select seed range),
-# max_wall_s (stop after this wall time; 0 = no limit).
+# max_wall_s (stop after this wall time; 0 = no limit), prioritized (regret-prioritised
+# draws, uuv_marl/rl/prioritized.py; off unless set, e.g. prioritized.replay_prob=0.5),
+# init_from (fine-tune: continue from a trained run's best model and normaliser).
 mixed_v0:
   n_timesteps: 8000000  # upper bound; max_wall_s ends the run on this shared 2-core machine
   gate: {e0_m: 2.0, phi0_rad: 0.5, power: 2.0, filter_steps: 200.0}
