@@ -18,13 +18,15 @@ import argparse
 import json
 import os
 
+from uuv_marl.rl import agent_files as AF
+
 SEEDS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "seeds.json")
 
 
 def run_entry(group: str, d: str) -> dict:
-    with open(os.path.join(d, "config.json")) as f:
+    with open(os.path.join(d, AF.CONFIG)) as f:
         c = json.load(f)
-    with open(os.path.join(d, "evaluations.json")) as f:
+    with open(os.path.join(d, AF.EVALUATIONS)) as f:
         h = json.load(f)["history"]
     best = min(h, key=lambda e: e["cost_vs_base"])
     return {
