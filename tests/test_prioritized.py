@@ -38,6 +38,7 @@ def test_replay_probabilities_follow_the_regret_rank_and_staleness_by_hand(dist)
     assert p[1] > p[0] > p[2]  # the highest regret is replayed most
 
 
+@pytest.mark.jit_only  # ~60 s uncompiled (scenario draws, tiny training runs)
 def test_fresh_until_min_fill_then_replays_from_the_buffer(dist):
     src = _src(dist, replay_prob=1.0, min_fill=3, buffer_size=5)
     rng = np.random.default_rng(0)
@@ -164,6 +165,7 @@ def test_init_from_continues_the_sources_policy_and_normalizer(tmp_path):
     assert any(not np.array_equal(a[k], c[k]) for k in a)
 
 
+@pytest.mark.jit_only  # ~60 s uncompiled (scenario draws, tiny training runs)
 def test_init_from_refuses_another_gate_and_a_missing_source(tmp_path):
     src, _ = _tiny(tmp_path, "src")
     with pytest.raises(ValueError, match=r"gate differs .* in e0_m \(2.0 vs 1.0\)"):
