@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from uuv_marl.rl.mixed_vec_env import DistributionSource
 from uuv_marl.scenario import Scenario
 
 __all__ = ["PrioritizedSource", "PRIORITIZED_DEFAULTS"]
@@ -65,7 +66,7 @@ def _check(name: str, v: float, lo: float, hi: float, lo_open: bool = False) -> 
     return v
 
 
-class PrioritizedSource:
+class PrioritizedSource(DistributionSource):
     """Fresh draws of ``dist`` on ``seed_range`` mixed with regret-prioritised replays of
     earlier draws (module doc)."""
 
@@ -81,12 +82,7 @@ class PrioritizedSource:
         staleness: float = PRIORITIZED_DEFAULTS["staleness"],
         min_fill: int = PRIORITIZED_DEFAULTS["min_fill"],
     ):
-        lo, hi = int(seed_range[0]), int(seed_range[1])
-        if hi < lo:
-            raise ValueError(f"seed_range: need lo <= hi, got {seed_range}")
-        self.dist = dist
-        self.seed_range = (lo, hi)
-        self.name = getattr(dist, "name", str(dist))
+        super().__init__(dist, seed_range)
         self.replay_prob = _check("replay_prob", replay_prob, 0.0, 1.0)
         self.buffer_size = int(_check("buffer_size", buffer_size, 1, 1e9))
         self.temperature = _check("temperature", temperature, 0.0, 1e9, lo_open=True)
@@ -127,12 +123,13 @@ class PrioritizedSource:
             seeds, p = self.replay_probabilities(n)
             seed = seeds[int(rng.choice(len(seeds), p=p))]
             self.n_replays += 1
-        else:
-            seed = int(rng.integers(self.seed_range[0], self.seed_range[1] + 1))
-            self.n_fresh += 1
+            buf[seed][1] = self.counts[n]
+            return self.dist.sample(seed, n_vehicles=n), seed
+        self.n_fresh += 1
+        sc, seed = super().draw(rng, n)  # a fresh draw, as DistributionSource
         if seed in buf:
             buf[seed][1] = self.counts[n]
-        return self.dist.sample(seed, n_vehicles=n), seed
+        return sc, seed
 
     def record(self, n_vehicles: int, seed: int, regret: float) -> None:
         """Score draw ``seed`` of slot N with the regret of its latest episode."""
