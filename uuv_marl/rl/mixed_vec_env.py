@@ -356,7 +356,8 @@ class MixedVecEnv(VecEnv):
             if self.coord_credit > 0.0:
                 shape = shape - self.coord_credit * (self.listeners[k] @ env.terms[0][:, _COORD])
             self._rew[o0:o1] = (r - shape) * self._scale[o0:o1]
-            self._slot_cost[k] -= r.mean()
+            if self._wants_regret:
+                self._slot_cost[k] -= r.mean()
             self._ep_shape[o0:o1] += shape
             if terminated[0] or truncated[0]:
                 trunc = bool(truncated[0] and not terminated[0])
