@@ -271,7 +271,7 @@ def train_mixed(
             raise ValueError("prioritized: needs --distribution (a scenario list has no seeds)")
         from uuv_marl.rl.prioritized import PRIORITIZED_DEFAULTS, PrioritizedSource
 
-        plr = {**PRIORITIZED_DEFAULTS, **(plr if isinstance(plr, dict) else {})}
+        plr = dict(plr) if isinstance(plr, dict) else {}  # the source's defaults fill the rest
         unknown = sorted(set(plr) - set(PRIORITIZED_DEFAULTS))
         if unknown:
             raise ValueError(
