@@ -3,13 +3,16 @@
 Usage (from the repository root):
 
     python agents/generalist/scripts/seeds_entry.py KEY "NOTE" \
-        --run GROUP:RUN_DIR [--run ...] --ensemble NAME:SELECTION_PREFIX [--ensemble ...]
+        --run GROUP:RUN_DIR [--run ...] --ensemble NAME:SELECTION_PREFIX [--ensemble ...] \
+        [--suite NAME:SUITE_JSON ...]
 
 Every number comes from a file a command wrote: a run's ``config.json`` (command, steps,
 wall time, throughput, draws) and ``evaluations.json`` (its best selection score), and an
 ensemble's ``uuv-marl evaluate --selection`` JSONs ``PREFIX.mixed_v1.json`` and
-``PREFIX.mixed_v2.json`` (the selection rule's two scores and their mean).  Nothing is typed
-by hand.
+``PREFIX.mixed_v2.json`` (the selection rule's two scores and their mean), and an agent's
+``uuv-marl evaluate --suite`` JSON (its ``summary``; with two or more ``--suite``, the
+entry's ``suite_mean_std`` holds every summary key's mean and sample std, ddof 1, over
+them).  Nothing is typed by hand.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 
 from uuv_marl.rl import agent_files as AF
 
@@ -58,6 +62,27 @@ def ensemble_entry(name: str, prefix: str) -> dict:
     return out
 
 
+def suite_entries(specs: list[str]) -> tuple[dict, dict]:
+    suites = {}
+    for spec in specs:
+        name, path = spec.split(":", 1)
+        with open(path) as f:
+            suites[name] = {"file": path, "summary": json.load(f)["summary"]}
+    mean_std = {}
+    if len(suites) >= 2:
+        keys = [
+            k for k, v in next(iter(suites.values()))["summary"].items() if isinstance(v, float)
+        ]
+        for k in keys:
+            v = [s["summary"][k] for s in suites.values()]
+            mean_std[k] = {
+                "mean": statistics.mean(v),
+                "std_ddof1": statistics.stdev(v),
+                "n": len(v),
+            }
+    return suites, mean_std
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -66,6 +91,7 @@ def main() -> None:
     ap.add_argument("note")
     ap.add_argument("--run", action="append", default=[], metavar="GROUP:DIR")
     ap.add_argument("--ensemble", action="append", default=[], metavar="NAME:PREFIX")
+    ap.add_argument("--suite", action="append", default=[], metavar="NAME:SUITE_JSON")
     a = ap.parse_args()
     with open(SEEDS) as f:
         seeds = json.load(f)
@@ -74,6 +100,10 @@ def main() -> None:
         "runs": [run_entry(*r.split(":", 1)) for r in a.run],
         "ensembles": [ensemble_entry(*e.split(":", 1)) for e in a.ensemble],
     }
+    if a.suite:
+        seeds[a.key]["suites"], mean_std = suite_entries(a.suite)
+        if mean_std:
+            seeds[a.key]["suite_mean_std"] = mean_std
     with open(SEEDS, "w") as f:
         json.dump(seeds, f, indent=1)
         f.write("\n")
