@@ -123,11 +123,11 @@ class PrioritizedSource(DistributionSource):
             seeds, p = self.replay_probabilities(n)
             seed = seeds[int(rng.choice(len(seeds), p=p))]
             self.n_replays += 1
-            buf[seed][1] = self.counts[n]
-            return self.dist.sample(seed, n_vehicles=n), seed
-        self.n_fresh += 1
-        sc, seed = super().draw(rng, n)  # a fresh draw, as DistributionSource
-        if seed in buf:
+            sc = self.dist.sample(seed, n_vehicles=n)
+        else:
+            self.n_fresh += 1
+            sc, seed = super().draw(rng, n)  # a fresh draw, as DistributionSource
+        if seed in buf:  # always true for a replay
             buf[seed][1] = self.counts[n]
         return sc, seed
 
