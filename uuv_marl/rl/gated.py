@@ -54,6 +54,24 @@ Steady-state hold (policy-independent, in :func:`envelope`)
     the law's yaw loop is unstable, and yaw rates pushed to 2-3× the law's own maximum
     (|r| ≤ 0.7 rad/s on the suite); see ``agents/generalist/README.md``.
 
+Settle hold (policy-independent, opt-in, round 7; :class:`FeatureState`)
+    With ``settle_stop`` > 0 the residual is also multiplied by a factor that is 0 for
+    σ ≤ settle_start, 1 for σ ≥ settle_stop and linear in between, where σ is the gate's
+    normalised error of the *deviation* from a low-pass filtered copy of the errors,
+
+        σ² = ‖p − p̄‖² / e0² + ‖φ − φ̄‖² / φ0²,   p = (x1, y1, z1), φ = (ψ_e, θ_e),
+
+    p̄, φ̄ ← p̄ + (p − p̄)/n, φ̄ + (φ − φ̄)/n once per control step (``settle_steps`` = n),
+    both 0 at the episode start.  σ measures how far the errors are from settled, not how
+    large they are: under a current the law settles at ρ ≈ 0.2–0.6 (a cross-track offset
+    and a crab angle), above the ρ hold, where the residual shifted the law's equilibrium
+    by centimetres; with the settle hold the residual is zero wherever the errors have
+    stopped changing, whatever their size, and back as soon as they move (an episode's
+    start, where the filters are 0; a turn; a gust).  σ is a linear filter of e, so the
+    factor only ever removes residual, and zero error (e = ē = 0) stays the law's
+    equilibrium.  The policy input is unchanged, so it can be set after training
+    (``uuv-marl ensemble --gate``).
+
 Features (policy input, :func:`features`)
     the 29-d observation without index 28 (t/T: no time-scheduled behaviour), then the
     low-pass filtered errors f_x1, f_y1, f_z1 (``filter_steps`` = n: one first-order
@@ -66,6 +84,8 @@ Version History
     without it as they were: ``axis_scale`` (1, 1, 1); the state envelope
     (``du_*_mps``, ``rate_*_radps``, 0 = off); the filtered-error gate term
     (``filter_m``, 0 = off); the steady-state hold (``hold_start``/``hold_stop``, 0 = off).
+    Added in round 7, same rule: the settle hold (``settle_start``/``settle_stop``, 0 = off;
+    ``settle_steps`` 200).
 """
 
 from __future__ import annotations
@@ -126,6 +146,11 @@ class GateConfig:
     # (g) from ρ >= hold_stop
     hold_start: float = 0.0
     hold_stop: float = 0.0
+    # settle hold (module doc); 0 = off: no residual for σ <= settle_start, full from
+    # σ >= settle_stop; settle_steps: the error filter's time constant in control steps
+    settle_start: float = 0.0
+    settle_stop: float = 0.0
+    settle_steps: float = 200.0
     kind: str = AGENT_KIND
 
     def __post_init__(self):
@@ -137,12 +162,15 @@ class GateConfig:
             raise ValueError(f"gate power must be >= 2 (at least quadratic), got {self.power!r}")
         if not (np.isfinite(self.filter_m) and self.filter_m >= 0.0):
             raise ValueError(f"gate filter_m must be a finite number >= 0, got {self.filter_m!r}")
-        if not (np.isfinite(self.filter_steps) and self.filter_steps >= 1.0):
-            raise ValueError(f"filter_steps must be >= 1, got {self.filter_steps!r}")
+        for name in ("filter_steps", "settle_steps"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 1.0):
+                raise ValueError(f"gate {name} must be a finite number >= 1, got {v!r}")
         for a, b in (
             ("du_start_mps", "du_stop_mps"),
             ("rate_start_radps", "rate_stop_radps"),
             ("hold_start", "hold_stop"),
+            ("settle_start", "settle_stop"),
         ):
             lo, hi = getattr(self, a), getattr(self, b)
             if not (np.isfinite(lo) and np.isfinite(hi) and lo >= 0.0 and hi >= 0.0):
@@ -196,9 +224,23 @@ def _rho(obs: np.ndarray, cfg: GateConfig, filt: np.ndarray | None = None) -> np
         if filt is None:
             raise ValueError("gate: filter_m > 0 needs the filtered errors (filt)")
         pos2 = pos2 + np.square(np.asarray(filt) * _POS_SCALE).sum(axis=1) / cfg.filter_m**2
-    psi = np.arctan2(o[:, 3], o[:, 4])
-    th = np.arctan2(o[:, 5], o[:, 6])
-    ang2 = (psi * psi + th * th) / cfg.phi0_rad**2
+    ang2 = np.square(_angles(o)).sum(axis=1) / cfg.phi0_rad**2
+    return np.sqrt(pos2 + ang2)
+
+
+def _angles(o: np.ndarray) -> np.ndarray:
+    """(n, 2) heading and flight-path angle errors ψ_e, θ_e (rad) of raw observations."""
+    return np.stack([np.arctan2(o[:, 3], o[:, 4]), np.arctan2(o[:, 5], o[:, 6])], axis=1)
+
+
+def settle_sigma(obs: np.ndarray, err_f: np.ndarray, cfg: GateConfig) -> np.ndarray:
+    """σ of the settle hold (module doc) per row: the normalised distance of the errors of
+    the raw (n, 29) ``obs`` from their filtered copy ``err_f`` (n, 5): x1, y1, z1 in obs
+    units (÷ 10 m), then ψ_e, θ_e in rad."""
+    o = np.asarray(obs, dtype=np.float64)
+    d = np.concatenate([o[:, 0:3], _angles(o)], axis=1) - err_f
+    pos2 = np.square(d[:, 0:3] * _POS_SCALE).sum(axis=1) / cfg.e0_m**2
+    ang2 = np.square(d[:, 3:5]).sum(axis=1) / cfg.phi0_rad**2
     return np.sqrt(pos2 + ang2)
 
 
@@ -229,13 +271,24 @@ def envelope(obs: np.ndarray, a: np.ndarray, cfg: GateConfig) -> np.ndarray:
 
 
 def applied_residual(
-    obs: np.ndarray, a: np.ndarray, g: np.ndarray, cfg: GateConfig, scale: np.ndarray
+    obs: np.ndarray,
+    a: np.ndarray,
+    g: np.ndarray,
+    cfg: GateConfig,
+    scale: np.ndarray,
+    settle: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The residual handed to the env: clip(a, ±1) · g · axis_scale · envelope (module doc)."""
+    """The residual handed to the env: clip(a, ±1) · g · axis_scale · envelope (module doc),
+    times the settle factor ``settle`` (n,) (:attr:`FeatureState.settle`; required when
+    ``cfg.settle_stop`` > 0)."""
     a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
     out = a * g[:, None] * scale
     if cfg.du_stop_mps > 0.0 or cfg.rate_stop_radps > 0.0 or cfg.hold_stop > 0.0:
         out *= envelope(obs, a, cfg)
+    if cfg.settle_stop > 0.0:
+        if settle is None:
+            raise ValueError("applied_residual: settle_stop > 0 needs the settle factor")
+        out *= np.asarray(settle, dtype=np.float64)[:, None]
     return out
 
 
@@ -251,18 +304,43 @@ def features(obs: np.ndarray, filt: np.ndarray, g: np.ndarray) -> np.ndarray:
 
 
 class FeatureState:
-    """The per-row low-pass filters of the path-frame errors (obs units, ÷ 10 m)."""
+    """The per-row low-pass filters of the path-frame errors (obs units, ÷ 10 m) and, with
+    the settle hold on, the settle filters (module doc) and the last settle factor
+    :attr:`settle` (n,) (all ones when the hold is off)."""
 
     def __init__(self, n_rows: int, cfg: GateConfig):
         self.cfg = cfg
         self.lam = 1.0 / float(cfg.filter_steps)
-        self.f = np.zeros((int(n_rows), 3))
+        n = int(n_rows)
+        self.f = np.zeros((n, 3))
+        self.settle_on = cfg.settle_stop > 0.0
+        self.lam_s = 1.0 / float(cfg.settle_steps)
+        self.err_f = np.zeros((n, 5))
+        self.settle = np.ones(n)
 
     def reset(self, rows=None) -> None:
         if rows is None:
             self.f[...] = 0.0
+            self.err_f[...] = 0.0
+            self.settle[...] = 1.0
         else:
             self.f[rows] = 0.0
+            self.err_f[rows] = 0.0
+            self.settle[rows] = 1.0
+
+    def update_settle(self, obs: np.ndarray) -> np.ndarray:
+        """One step of the settle filters with a full (n, 29) observation; σ is taken
+        against the filter *before* this step, then the filter moves (ē ← ē + (e − ē)/n).
+        Returns :attr:`settle`."""
+        if not self.settle_on:
+            return self.settle
+        o = np.asarray(obs, dtype=np.float64)
+        c = self.cfg
+        sig = settle_sigma(o, self.err_f, c)
+        self.settle = 1.0 - _fade(sig, c.settle_start, c.settle_stop)
+        e = np.concatenate([o[:, 0:3], _angles(o)], axis=1)
+        self.err_f += self.lam_s * (e - self.err_f)
+        return self.settle
 
     def update(self, obs: np.ndarray, rows=None) -> np.ndarray:
         """f ← f + λ(e − f) for ``rows`` (all by default); returns the updated f[rows]."""
@@ -274,8 +352,10 @@ class FeatureState:
         return self.f[rows]
 
     def transform(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Update with a full (n, 29) observation; returns (features, gate)."""
+        """Update with a full (n, 29) observation; returns (features, gate) (and sets
+        :attr:`settle`)."""
         f = self.update(obs)
+        self.update_settle(obs)
         g = gate(obs, self.cfg, f)
         return features(obs, f, g), g
 
@@ -306,7 +386,9 @@ class GatedResidualWrapper(VecEnvWrapper):
 
     def step_async(self, actions: np.ndarray) -> None:
         a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 3)
-        self.venv.step_async(applied_residual(self._obs, a, self._g, self.cfg, self._scale))
+        self.venv.step_async(
+            applied_residual(self._obs, a, self._g, self.cfg, self._scale, self.state.settle)
+        )
 
     def step_wait(self):
         obs, rew, dones, infos = self.venv.step_wait()
@@ -352,7 +434,9 @@ class _GatedEvaluation:
         if self.state is None or self.state.f.shape[0] != obs.shape[0]:
             self.reset(obs.shape[0])
         feat, g = self.state.transform(obs)
-        return applied_residual(obs, self._action(feat), g, self.cfg, self._scale)
+        return applied_residual(
+            obs, self._action(feat), g, self.cfg, self._scale, self.state.settle
+        )
 
 
 class GatedPolicy(_GatedEvaluation):
@@ -545,6 +629,9 @@ OUTPUT_STAGE_KEYS = (
     "rate_stop_radps",
     "hold_start",
     "hold_stop",
+    "settle_start",
+    "settle_stop",
+    "settle_steps",
 )
 
 
