@@ -79,11 +79,12 @@ def test_one_member_is_the_member_and_two_average(tmp_path):
         np.testing.assert_array_equal(e1(obs), a0)  # exactly the member
         st = FeatureState(n, e2.cfg)
         st.f[...] = e2.state.f
+        st.err_f[...] = e2.state.err_f  # the settle hold's filters (round 7's members)
         got = e2(obs)
         feat, g = st.transform(obs)
         raw = [np.clip(m.raw_action(feat), -1, 1).astype(np.float64) for m in e2.members]
         scale = np.asarray(e2.cfg.axis_scale)
-        want = applied_residual(obs, (raw[0] + raw[1]) / 2, g, e2.cfg, scale)
+        want = applied_residual(obs, (raw[0] + raw[1]) / 2, g, e2.cfg, scale, st.settle)
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
         differs |= not np.allclose(a0, a1)
     assert differs  # the shifted member acts differently, so the average is a real test
@@ -187,13 +188,14 @@ def test_disagreement_falls_back_towards_the_base_law(tmp_path, capsys):
         np.testing.assert_allclose(e_same(obs), p0(obs), rtol=0, atol=1e-12)
         st = FeatureState(n, ens.cfg)
         st.f[...] = ens.state.f
+        st.err_f[...] = ens.state.err_f
         got, a_plain = ens(obs), plain(obs)
         feat, g = st.transform(obs)
         raw = np.stack([np.clip(m.raw_action(feat), -1, 1) for m in ens.members]).astype(float)
         s2 = ((raw - raw.mean(0)) ** 2).mean(axis=(0, 2))
         w = 1.0 / (1.0 + s2 / 0.04)
         want = applied_residual(obs, raw.mean(0) * w[:, None], g, ens.cfg,
-                                np.asarray(ens.cfg.axis_scale))  # fmt: skip
+                                np.asarray(ens.cfg.axis_scale), st.settle)  # fmt: skip
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
         shrunk |= bool((np.abs(got) < np.abs(a_plain) - 1e-9).any())
         assert (np.abs(got) <= np.abs(a_plain) + 1e-12).all()

@@ -72,6 +72,8 @@ def test_committed_report_reproduces(fresh):
     assert (gate["du_start_mps"], gate["du_stop_mps"]) == (0.5, 1.0)
     assert (gate["rate_start_radps"], gate["rate_stop_radps"]) == (0.6, 0.8)
     assert (gate["hold_start"], gate["hold_stop"]) == (0.3, 0.5)
+    # round 7's settle hold (agents/generalist/README.md, "Round 7")
+    assert (gate["settle_start"], gate["settle_stop"], gate["settle_steps"]) == (0.19, 0.38, 200.0)
 
 
 TARGET_KEYS = [
