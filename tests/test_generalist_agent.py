@@ -26,6 +26,9 @@ REPORT = AGENT / "eval_heldout_v2.json"
 #: whole test stage ran ~3x slower): the default 900 s hang guard is too short for it.
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(2700)]
 
+#: Write the committed report as this test runs it, with torch's default thread count (no
+#: OMP_NUM_THREADS=1): float32 matrix products on 1 and 2 threads round differently, and
+#: over 300 s episodes that moved costs by up to 1.0e-9 relative (round 7, measured).
 #: The CPU that wrote the committed report (vendor, torch CPU capability; round 3's
 #: 6-member ensemble was evaluated on an AMD EPYC): 1e-9 there, conftest.OTHER_CPU_REL elsewhere.
 REPORT_CPU = ("AuthenticAMD", "AVX2")

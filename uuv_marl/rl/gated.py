@@ -46,7 +46,8 @@ Steady-state hold (policy-independent, in :func:`envelope`)
     With ``hold_stop`` > 0 the whole residual is multiplied by a factor that is 0 for
     ρ ≤ hold_start, 1 for ρ ≥ hold_stop and linear in between (ρ without the filtered-error
     term).  Under a current the law settles at a non-zero error (a cross-track offset and
-    the crab angle in ψ_e, ρ ≈ 0.2–0.4 with the shipped gate), where the quadratic gate
+    the crab angle in ψ_e, ρ ≈ 0.2–0.4 with the shipped gate, up to ~0.55 under the
+    strongest currents: see the settle hold), where the quadratic gate
     alone still leaves a few per cent of authority, enough to shift the law's equilibrium by
     centimetres.  With the hold the residual is exactly zero there, so the steady state is
     the law's own; the policy input (the gate feature g) is unchanged.  Why: the round-2
@@ -103,6 +104,7 @@ from uuv_marl.envs.observation import IX, OBS_CLIP, OBS_DIM, SCALE
 __all__ = [
     "GateConfig",
     "gate",
+    "settle_sigma",
     "envelope",
     "applied_residual",
     "features",
