@@ -64,7 +64,7 @@ Settle hold (policy-independent, opt-in, round 7; :class:`FeatureState`)
 
     p̄, φ̄ ← p̄ + (p − p̄)/n, φ̄ + (φ − φ̄)/n once per control step (``settle_steps`` = n),
     both 0 at the episode start.  σ measures how far the errors are from settled, not how
-    large they are: under a current the law settles at ρ ≈ 0.2–0.6 (a cross-track offset
+    large they are: under a current the law settles at ρ ≈ 0.2–0.55 (a cross-track offset
     and a crab angle), above the ρ hold, where the residual shifted the law's equilibrium
     by centimetres; with the settle hold the residual is zero wherever the errors have
     stopped changing, whatever their size, and back as soon as they move (an episode's
@@ -105,6 +105,7 @@ __all__ = [
     "GateConfig",
     "gate",
     "settle_sigma",
+    "hold_factor",
     "envelope",
     "applied_residual",
     "features",
@@ -235,12 +236,20 @@ def _angles(o: np.ndarray) -> np.ndarray:
     return np.stack([np.arctan2(o[:, 3], o[:, 4]), np.arctan2(o[:, 5], o[:, 6])], axis=1)
 
 
+def _settle_errors(o: np.ndarray) -> np.ndarray:
+    """(n, 5) errors the settle hold filters: x1, y1, z1 in obs units (÷ 10 m), ψ_e, θ_e."""
+    return np.concatenate([o[:, 0:3], _angles(o)], axis=1)
+
+
 def settle_sigma(obs: np.ndarray, err_f: np.ndarray, cfg: GateConfig) -> np.ndarray:
     """σ of the settle hold (module doc) per row: the normalised distance of the errors of
     the raw (n, 29) ``obs`` from their filtered copy ``err_f`` (n, 5): x1, y1, z1 in obs
     units (÷ 10 m), then ψ_e, θ_e in rad."""
-    o = np.asarray(obs, dtype=np.float64)
-    d = np.concatenate([o[:, 0:3], _angles(o)], axis=1) - err_f
+    return _sigma(_settle_errors(np.asarray(obs, dtype=np.float64)), err_f, cfg)
+
+
+def _sigma(e: np.ndarray, err_f: np.ndarray, cfg: GateConfig) -> np.ndarray:
+    d = e - err_f
     pos2 = np.square(d[:, 0:3] * _POS_SCALE).sum(axis=1) / cfg.e0_m**2
     ang2 = np.square(d[:, 3:5]).sum(axis=1) / cfg.phi0_rad**2
     return np.sqrt(pos2 + ang2)
@@ -267,9 +276,17 @@ def envelope(obs: np.ndarray, a: np.ndarray, cfg: GateConfig) -> np.ndarray:
                 faster, _fade(np.abs(w), cfg.rate_start_radps, cfg.rate_stop_radps), 1.0
             )
     if cfg.hold_stop > 0.0:
-        # fades *in* with ρ (without the filtered-error term): 0 up to hold_start
-        h *= (1.0 - _fade(_rho(o, cfg), cfg.hold_start, cfg.hold_stop))[:, None]
+        h *= hold_factor(o, cfg)[:, None]
     return h
+
+
+def hold_factor(obs: np.ndarray, cfg: GateConfig) -> np.ndarray:
+    """(n,) factor of the ρ hold (module doc, "Steady-state hold"); ones when it is off.
+    It fades *in* with ρ (without the filtered-error term): 0 up to hold_start."""
+    o = np.asarray(obs, dtype=np.float64)
+    if cfg.hold_stop <= 0.0:
+        return np.ones(o.shape[0])
+    return 1.0 - _fade(_rho(o, cfg), cfg.hold_start, cfg.hold_stop)
 
 
 def applied_residual(
@@ -336,11 +353,9 @@ class FeatureState:
         Returns :attr:`settle`."""
         if not self.settle_on:
             return self.settle
-        o = np.asarray(obs, dtype=np.float64)
         c = self.cfg
-        sig = settle_sigma(o, self.err_f, c)
-        self.settle = 1.0 - _fade(sig, c.settle_start, c.settle_stop)
-        e = np.concatenate([o[:, 0:3], _angles(o)], axis=1)
+        e = _settle_errors(np.asarray(obs, dtype=np.float64))
+        self.settle = 1.0 - _fade(_sigma(e, self.err_f, c), c.settle_start, c.settle_stop)
         self.err_f += self.lam_s * (e - self.err_f)
         return self.settle
 

@@ -52,11 +52,7 @@ def rollout(sc, seeds, policy, gains) -> dict:
         act = None
         if policy is not None:
             act = np.asarray(policy(obs), dtype=np.float64).reshape(B, N, 3)
-            c = policy.cfg
-            h = np.ones(B * N)
-            if c.hold_stop > 0.0:
-                h = 1.0 - G._fade(G._rho(obs, c), c.hold_start, c.hold_stop)
-            H[t] = (h * policy.state.settle).reshape(B, N)
+            H[t] = (G.hold_factor(obs, policy.cfg) * policy.state.settle).reshape(B, N)
         _, rew, _, _, _ = env.step(rng, act)
         R[t] = rew.mean(axis=1)
         Y[t] = env.extra[:, :, 3]
