@@ -2,14 +2,17 @@
 
 Usage (from the repository root):
 
-    python agents/generalist/scripts/settle_band.py [--draws 30] [--json OUT]
+    python agents/generalist/scripts/settle_band.py [--distribution mixed_v1] [--draws 30]
+        [--json OUT]
 
 Runs the base law of the shipped generalist (``agents/tuned/mixed_v1_guards.json``, no
-residual) on the first ``--draws`` disturbed draws (noise or current on) of ``mixed_v1``'s
-training seed range, episode seeds 0 and 1, and reports the percentiles of σ
+residual) on the first ``--draws`` disturbed draws (noise or current on) of the
+distribution's training seed range, episode seeds 0 and 1, and reports the percentiles of σ
 (``uuv_marl.rl.gated.settle_sigma``, filter 200 steps, gate e0 = 2 m, φ0 = 0.5 rad) and of
-the gate's ρ over the steps with t ≥ 60 s of the surviving episodes, and the bands S1 =
-[p90, p99] and S2 = [p99, 2 p99] (two significant digits) that round 7 pre-registered.
+the gate's ρ over the steps with t ≥ 60 s of the surviving episodes, and the bands
+(two significant digits) [p90, p99] and [p99, 2 p99] (round 7's S1 and S2 on
+``mixed_v1``) and [2 p99, 4 p99] (round 8's S3 and S4 are [p99, 2 p99] and [2 p99, 4 p99]
+on ``mixed_v1_turns``).
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ def _sig2(x: float) -> float:
     return float(f"{x:.2g}")
 
 
-def measure(n_draws: int = 30, episode_seeds=(0, 1)) -> dict:
+def measure(n_draws: int = 30, episode_seeds=(0, 1), distribution: str = "mixed_v1") -> dict:
     from tqdm import tqdm
 
     from uuv_marl.distribution import SEED_RANGES, load_distribution
@@ -37,7 +40,7 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1)) -> dict:
     with open("agents/tuned/mixed_v1_guards.json") as f:
         tuned = json.load(f)
     cfg = GateConfig(settle_start=0.0, settle_stop=1.0)  # the shipped gate, filter 200 steps
-    dist = load_distribution("mixed_v1")
+    dist = load_distribution(distribution)
     lo, hi = SEED_RANGES["train"]
     sig, rho, used = [], [], []
     seed = lo
@@ -75,6 +78,7 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1)) -> dict:
     q = [50, 90, 99]
     ps, pr = np.percentile(sig_a, q), np.percentile(rho_a, q)
     return {
+        "distribution": distribution,
         "draws": used,
         "episode_seeds": list(episode_seeds),
         "steps": int(sig_a.size),
@@ -82,15 +86,20 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1)) -> dict:
         "rho_percentiles": dict(zip(map(str, q), map(float, pr), strict=True)),
         "S1": [_sig2(ps[1]), _sig2(ps[2])],
         "S2": [_sig2(ps[2]), _sig2(2 * ps[2])],
+        "p99_2p99": [_sig2(ps[2]), _sig2(2 * ps[2])],
+        "2p99_4p99": [_sig2(2 * ps[2]), _sig2(4 * ps[2])],
     }
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument(
+        "--distribution", default="mixed_v1", help="distribution name (default mixed_v1)"
+    )
     p.add_argument("--draws", type=int, default=30, help="disturbed draws (default 30)")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the result here")
     a = p.parse_args(argv)
-    res = measure(a.draws)
+    res = measure(a.draws, distribution=a.distribution)
     print(json.dumps({k: v for k, v in res.items() if k != "draws"}, indent=1))
     if a.json:
         with open(a.json, "w") as f:
