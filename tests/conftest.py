@@ -1,6 +1,20 @@
+import numpy as np
 import pytest
 
 from uuv_marl.scenario import load_scenario
+
+
+class ConstantModel:
+    """A stand-in for an SB3 model: ``predict`` returns one constant 3-d action for every
+    row and records the inputs it was given (``inputs``), for tests of the gated policy."""
+
+    def __init__(self, action):
+        self.action = np.asarray(action, dtype=np.float32)
+        self.inputs = []
+
+    def predict(self, o, deterministic=True):
+        self.inputs.append(np.array(o))
+        return np.broadcast_to(self.action, (o.shape[0], 3)).copy(), None
 
 
 @pytest.fixture

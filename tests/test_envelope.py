@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import ConstantModel
 
 pytest.importorskip("stable_baselines3")
 
@@ -112,19 +113,11 @@ def test_gate_config_from_dict_names_the_bad_field(d, msg):
         1.0, 0.25, 1.0)  # fmt: skip
 
 
-class _Const:
-    def __init__(self, a):
-        self.a = np.asarray(a, dtype=np.float32)
-
-    def predict(self, o, deterministic=True):
-        return np.broadcast_to(self.a, (o.shape[0], 3)).copy(), None
-
-
 def test_training_wrapper_and_evaluation_policy_apply_the_same_envelope():
     cfg = GateConfig(axis_scale=(1.0, 0.25, 1.0), **ENV)
     raw = MixedVecEnv(ScenarioListSource(["paper_disturbed_v0"]), [5], seed=3)
     w = GatedResidualWrapper(raw, cfg)
-    pol = GatedPolicy(_Const([-1.0, 1.0, -1.0]), None, cfg)
+    pol = GatedPolicy(ConstantModel([-1.0, 1.0, -1.0]), None, cfg)
     pol.reset(5)
     w.reset()
     seen_fade = False
@@ -164,7 +157,7 @@ def test_filtered_error_gate_matches_between_training_and_evaluation():
     cfg = GateConfig(filter_steps=5.0, filter_m=0.5, **ENV)
     raw = MixedVecEnv(ScenarioListSource(["paper_disturbed_v0"]), [5], seed=4)
     w = GatedResidualWrapper(raw, cfg)
-    pol = GatedPolicy(_Const([0.3, -0.2, 0.1]), None, cfg)
+    pol = GatedPolicy(ConstantModel([0.3, -0.2, 0.1]), None, cfg)
     pol.reset(5)
     feat = w.reset()
     for _ in range(40):

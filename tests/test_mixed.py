@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ConstantModel
 
 pytest.importorskip("stable_baselines3")
 
@@ -288,7 +289,7 @@ def test_axis_scale_scales_the_applied_residual_in_training_and_evaluation():
     g = gate(raw_obs, cfg)
     w.step_async(np.full((25, 3), -0.8, dtype=np.float32))
     assert np.allclose(raw._actions, -0.8 * g[:, None] * np.array([1.0, 0.25, 0.5]))
-    pol = GatedPolicy(_Recorder([0.4, 0.4, 0.4]), None, cfg)
+    pol = GatedPolicy(ConstantModel([0.4, 0.4, 0.4]), None, cfg)
     assert np.allclose(pol(raw_obs), 0.4 * g[:, None] * np.array([1.0, 0.25, 0.5]))
     # saved and loaded with the agent's config; old configs without it keep (1, 1, 1)
     assert GateConfig.from_dict(cfg.to_dict()) == cfg
@@ -298,23 +299,11 @@ def test_axis_scale_scales_the_applied_residual_in_training_and_evaluation():
             GateConfig(axis_scale=bad)
 
 
-class _Recorder:
-    """A stand-in model: records its inputs, returns a constant action."""
-
-    def __init__(self, action):
-        self.action = np.asarray(action, dtype=np.float32)
-        self.inputs = []
-
-    def predict(self, o, deterministic=True):
-        self.inputs.append(np.array(o))
-        return np.broadcast_to(self.action, (o.shape[0], 3)).copy(), None
-
-
 def test_policy_features_match_the_training_wrapper():
     cfg = GateConfig(filter_steps=5.0)
     raw = MixedVecEnv(ScenarioListSource(["paper_disturbed_v0"]), [5], seed=2)
     w = GatedResidualWrapper(raw, cfg)
-    rec = _Recorder([0.1, -0.2, 0.3])
+    rec = ConstantModel([0.1, -0.2, 0.3])
     pol = GatedPolicy(rec, None, cfg)
     pol.reset(5)
     feats = [w.reset()]
@@ -345,7 +334,7 @@ def test_gate_keeps_the_laws_clean_steady_state():
 
     ungated = run_episodes(sc, [1000], lambda o: np.broadcast_to(c, (o.shape[0], 3)), gains=g,
                            traces=True)  # fmt: skip
-    gated = run_episodes(sc, [1000], GatedPolicy(_Recorder(c), None, GateConfig()), gains=g,
+    gated = run_episodes(sc, [1000], GatedPolicy(ConstantModel(c), None, GateConfig()), gains=g,
                          traces=True)  # fmt: skip
     assert ss(ungated) > 0.03
     assert ss(gated) < 1e-4

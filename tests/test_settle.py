@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import ConstantModel
 
 pytest.importorskip("stable_baselines3")
 
@@ -31,16 +32,6 @@ def _obs(y1=0.0, psi=0.0, n=1):
     return o
 
 
-class _Const:
-    """A stand-in model returning one constant action."""
-
-    def __init__(self, action):
-        self.action = np.asarray(action, dtype=np.float32)
-
-    def predict(self, o, deterministic=True):
-        return np.broadcast_to(self.action, (o.shape[0], 3)).copy(), None
-
-
 def test_off_by_default_and_for_old_configs():
     cfg = GateConfig.from_dict({"e0_m": 2.0})
     assert cfg.settle_stop == 0.0 and cfg.settle_steps == 200.0
@@ -66,7 +57,7 @@ def test_sigma_is_the_gate_norm_of_the_deviation_from_the_filter():
 def test_a_settled_error_of_any_size_closes_it_a_change_reopens_it():
     cfg = GateConfig(**SETTLE)
     st = FeatureState(1, cfg)
-    pol = GatedPolicy(_Const([1.0, 1.0, 1.0]), None, cfg)
+    pol = GatedPolicy(ConstantModel([1.0, 1.0, 1.0]), None, cfg)
     pol.reset(1)
     big = _obs(y1=3.0, psi=0.4)  # rho > 1: the gate is fully open
     assert gate(big, cfg)[0] == 1.0
@@ -109,7 +100,7 @@ def test_training_wrapper_and_policy_apply_the_same_factor():
     cfg = GateConfig(filter_steps=5.0, settle_start=1.0, settle_stop=2.0, settle_steps=20.0)
     raw = MixedVecEnv(ScenarioListSource(["paper_disturbed_v0"]), [5], seed=2)
     w = GatedResidualWrapper(raw, cfg)
-    pol = GatedPolicy(_Const([0.3, -0.2, 0.1]), None, cfg)
+    pol = GatedPolicy(ConstantModel([0.3, -0.2, 0.1]), None, cfg)
     pol.reset(5)
     w.reset()
     a = np.tile(np.array([0.3, -0.2, 0.1], dtype=np.float32), (5, 1))
