@@ -358,3 +358,24 @@ def test_mixed_v1_full_draws_every_disturbance_at_the_reference():
         b = scenario_to_dict(full.sample(s))
         for comp in ("current", "noise", "comm", "mismatch", "init", "limits"):
             assert b["disturbances"][comp] == ref[comp], (s, comp)
+
+
+def test_mixed_v1_turns_is_mixed_v1_on_turning_paths_always_disturbed():
+    """The turns selection set: mixed_v1's ranges and disturbance levels, helix and lawnmower
+    paths only, no clean draw."""
+    from uuv_marl.distribution import is_clean
+
+    turns = load_distribution("mixed_v1_turns")
+    v1 = load_distribution("mixed_v1")
+    assert turns.path_kinds == ("helix", "lawnmower")
+    assert (turns.ranges, turns.climb, turns.graph_kinds) == (v1.ranges, v1.climb, v1.graph_kinds)
+    assert {k: turns.families[k] for k in turns.path_kinds} == {
+        k: v1.families[k] for k in turns.path_kinds
+    }
+    assert (turns.p_clean, turns.p_off, turns.p_full) == (0.0, v1.p_off, 0.0)
+    kinds = set()
+    for s in range(200_000, 200_040):
+        sc = turns.sample(s)
+        assert not is_clean(sc), s
+        kinds.add(sc.description.split(" paths,")[0].rsplit(" ", 1)[1])
+    assert kinds == {"helix", "lawnmower"}
