@@ -39,8 +39,15 @@ State envelope (policy-independent safety layer, :func:`envelope`)
       the rotation, keeps full authority while |q| ≤ rate_start (|r| ≤ rate_start), none
       above rate_stop; components that slow the rotation are never limited.
 
-    All from the observation (u − v_D, q, r).  Off when ``du_stop_mps`` / ``rate_stop_radps``
-    is 0 (the default, so agents saved without it behave as before).
+    - surge, coordination (opt-in, round 9): a surge residual that drives the vehicle
+      further from its neighbours, a_x·(D⁻¹Lγ)_i > 0 (thrust while ahead, braking while
+      behind), keeps full authority while |(D⁻¹Lγ)_i| ≤ coord_start, none above
+      coord_stop; one that closes the gap is never limited.  The coordination error is
+      the one in the observation (from the γ the vehicle has received).
+
+    All from the observation (u − v_D, q, r, (D⁻¹Lγ)_i).  Off when ``du_stop_mps`` /
+    ``rate_stop_radps`` / ``coord_stop_m`` is 0 (the default, so agents saved without it
+    behave as before).
 
 Steady-state hold (policy-independent, in :func:`envelope`)
     With ``hold_stop`` > 0 the whole residual is multiplied by a factor that is 0 for
@@ -145,6 +152,8 @@ class GateConfig:
     du_stop_mps: float = 0.0  # ... to u - v_D = -du_stop (m/s)
     rate_start_radps: float = 0.0  # rotation-increasing moments fade out from |q|, |r| = start
     rate_stop_radps: float = 0.0  # ... to stop (rad/s)
+    coord_start_m: float = 0.0  # a surge residual that widens |(D⁻¹Lγ)_i| fades out from start
+    coord_stop_m: float = 0.0  # ... to stop (m)
     # steady-state hold (module doc); 0 = off: no residual for ρ <= hold_start, full
     # (g) from ρ >= hold_stop
     hold_start: float = 0.0
@@ -172,6 +181,7 @@ class GateConfig:
         for a, b in (
             ("du_start_mps", "du_stop_mps"),
             ("rate_start_radps", "rate_stop_radps"),
+            ("coord_start_m", "coord_stop_m"),
             ("hold_start", "hold_stop"),
             ("settle_start", "settle_stop"),
         ):
@@ -275,6 +285,10 @@ def envelope(obs: np.ndarray, a: np.ndarray, cfg: GateConfig) -> np.ndarray:
             h[:, k] = np.where(
                 faster, _fade(np.abs(w), cfg.rate_start_radps, cfg.rate_stop_radps), 1.0
             )
+    if cfg.coord_stop_m > 0.0:
+        ce = o[:, IX.coord_error] / SCALE.coord_error
+        apart = a[:, 0] * ce > 0.0
+        h[:, 0] *= np.where(apart, _fade(np.abs(ce), cfg.coord_start_m, cfg.coord_stop_m), 1.0)
     if cfg.hold_stop > 0.0:
         h *= hold_factor(o, cfg)[:, None]
     return h
@@ -302,7 +316,12 @@ def applied_residual(
     ``cfg.settle_stop`` > 0)."""
     a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
     out = a * g[:, None] * scale
-    if cfg.du_stop_mps > 0.0 or cfg.rate_stop_radps > 0.0 or cfg.hold_stop > 0.0:
+    if (
+        cfg.du_stop_mps > 0.0
+        or cfg.rate_stop_radps > 0.0
+        or cfg.coord_stop_m > 0.0
+        or cfg.hold_stop > 0.0
+    ):
         out *= envelope(obs, a, cfg)
     if cfg.settle_stop > 0.0:
         if settle is None:
@@ -644,6 +663,8 @@ OUTPUT_STAGE_KEYS = (
     "du_stop_mps",
     "rate_start_radps",
     "rate_stop_radps",
+    "coord_start_m",
+    "coord_stop_m",
     "hold_start",
     "hold_stop",
     "settle_start",

@@ -24,9 +24,9 @@ SETS = ("mixed_v1", "mixed_v2", "mixed_v1_turns")
 MEAN_TARGET = -0.30
 
 
-def scores(name: str, sel: str = SEL) -> dict:
+def scores(name: str, sel: str = SEL, sets: tuple[str, ...] = SETS) -> dict:
     out = {}
-    for d in SETS:
+    for d in sets:
         with open(os.path.join(sel, f"{name}.{d}.json")) as f:
             out[d] = json.load(f)
     return {
@@ -34,8 +34,8 @@ def scores(name: str, sel: str = SEL) -> dict:
         "sets": out,
         "mean": (out["mixed_v1"]["cost_vs_base"] + out["mixed_v2"]["cost_vs_base"]) / 2,
         "turns": out["mixed_v1_turns"]["cost_vs_base"],
-        "worst": max(out[d]["worst_cost_vs_base"] for d in SETS),
-        "ss": max(out[d]["max_ss_excess_m"] for d in SETS),
+        "worst": max(out[d]["worst_cost_vs_base"] for d in sets),
+        "ss": max(out[d]["max_ss_excess_m"] for d in sets),
     }
 
 
@@ -54,29 +54,33 @@ def choose(rows: list[dict]) -> tuple[str, list[dict]]:
     return win, ok
 
 
-def main(names: list[str]) -> str:
-    rows = [scores(n) for n in names]
-    win, ok = choose(rows)
+def table(rows: list[dict], win: str, ok: list[dict], rule: str, sets=SETS) -> str:
+    """The markdown table of ``rows`` (rows[0] the reference) and the winner line."""
+    head = " | ".join(f"{d} (worst)" for d in sets)
     lines = [
-        "| candidate | "
-        + " | ".join(f"{d} (worst)" for d in SETS)
-        + " | v1/v2 mean | largest worst | largest ss excess | R8 |",
-        "|---|---|---|---|---|---|---|---|",
+        f"| candidate | {head} | v1/v2 mean | largest worst | largest ss excess | {rule} |",
+        "|---|" + "---|" * (len(sets) + 4),
     ]
     for r in rows:
         cell = "reference" if r is rows[0] else ("eligible" if r in ok else "no")
         if r["name"] == win:
             cell = "**chosen**"
-        sets = " | ".join(
+        cells = " | ".join(
             f"{r['sets'][d]['cost_vs_base']:+.4f} ({r['sets'][d]['worst_cost_vs_base']:+.3f})"
-            for d in SETS
+            for d in sets
         )
         lines.append(
-            f"| {r['name']} | {sets} | {r['mean']:+.4f} | {r['worst']:+.3f}"
+            f"| {r['name']} | {cells} | {r['mean']:+.4f} | {r['worst']:+.3f}"
             f" | {1000 * r['ss']:.1f} mm | {cell} |"
         )
-    lines.append(f"\nR8 winner: {win}")
+    lines.append(f"\n{rule} winner: {win}")
     return "\n".join(lines)
+
+
+def main(names: list[str]) -> str:
+    rows = [scores(n) for n in names]
+    win, ok = choose(rows)
+    return table(rows, win, ok, "R8")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,9 @@ distribution's training seed range, episode seeds 0 and 1, and reports the perce
 the gate's ρ over the steps with t ≥ 60 s of the surviving episodes, and the bands
 (two significant digits) [p90, p99] and [p99, 2 p99] (round 7's S1 and S2 on
 ``mixed_v1``) and [2 p99, 4 p99] (round 8's S3 and S4 are [p99, 2 p99] and [2 p99, 4 p99]
-on ``mixed_v1_turns``).
+on ``mixed_v1_turns``). It also reports the percentiles of the law's |(D⁻¹Lγ)_i| (the
+observation's coordination error, m) over the same steps and the bands C1 = [p90, p99] and
+C2 = [p99, 2 p99] of the coordination envelope (round 9, on ``mixed_v1``).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1), distribution: str = "mixed_
 
     from uuv_marl.distribution import SEED_RANGES, load_distribution
     from uuv_marl.envs.batch import BatchEnv
+    from uuv_marl.envs.observation import IX, SCALE
     from uuv_marl.rl.episodes import SS_T0, STEP_SALT
     from uuv_marl.rl.gated import FeatureState, GateConfig, _rho, settle_sigma
     from uuv_marl.rl.tune import gains_from_json
@@ -42,7 +45,7 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1), distribution: str = "mixed_
     cfg = GateConfig(settle_start=0.0, settle_stop=1.0)  # the shipped gate, filter 200 steps
     dist = load_distribution(distribution)
     lo, hi = SEED_RANGES["train"]
-    sig, rho, used = [], [], []
+    sig, rho, coord, used = [], [], [], []
     seed = lo
     bar = tqdm(total=n_draws, desc="disturbed draws", unit="draw")
     while len(used) < n_draws and seed <= hi:
@@ -67,6 +70,7 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1), distribution: str = "mixed_
                     rows = np.repeat(alive & ~term, env.N)
                     sig.append(s_t[rows])
                     rho.append(r_t[rows])
+                    coord.append(np.abs(obs[rows, IX.coord_error]) / SCALE.coord_error)
                 alive &= ~(term | trunc)
                 if not alive.any():
                     break
@@ -77,6 +81,7 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1), distribution: str = "mixed_
     sig_a, rho_a = np.concatenate(sig), np.concatenate(rho)
     q = [50, 90, 99]
     ps, pr = np.percentile(sig_a, q), np.percentile(rho_a, q)
+    pc = np.percentile(np.concatenate(coord), q)
     return {
         "distribution": distribution,
         "draws": used,
@@ -84,10 +89,13 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1), distribution: str = "mixed_
         "steps": int(sig_a.size),
         "sigma_percentiles": dict(zip(map(str, q), map(float, ps), strict=True)),
         "rho_percentiles": dict(zip(map(str, q), map(float, pr), strict=True)),
+        "coord_abs_m_percentiles": dict(zip(map(str, q), map(float, pc), strict=True)),
         "S1": [_sig2(ps[1]), _sig2(ps[2])],
         "S2": [_sig2(ps[2]), _sig2(2 * ps[2])],
         "p99_2p99": [_sig2(ps[2]), _sig2(2 * ps[2])],
         "2p99_4p99": [_sig2(2 * ps[2]), _sig2(4 * ps[2])],
+        "C1": [_sig2(pc[1]), _sig2(pc[2])],
+        "C2": [_sig2(pc[2]), _sig2(2 * pc[2])],
     }
 
 
