@@ -34,6 +34,7 @@ def test_off_by_default_and_for_old_configs():
     f = envelope(_obs(ce=50.0), np.array([[1.0, 1.0, 1.0]]), cfg)
     assert np.array_equal(f, np.ones((1, 3)))
     assert {"coord_start_m", "coord_stop_m"} <= set(OUTPUT_STAGE_KEYS)  # settable after training
+    assert not cfg.envelope_on and GateConfig(**CO).envelope_on  # applied_residual runs it
 
 
 @pytest.mark.parametrize(

@@ -132,6 +132,8 @@ AGENT_KIND = "gated_residual"
 ENSEMBLE_KIND = "ensemble"
 TIME_INDEX = 28
 FEATURE_DIM = OBS_DIM - 1 + 3 + 1
+#: The stop value of each part of :func:`envelope`; a part is off while its stop is 0.
+_ENVELOPE_STOPS = ("du_stop_mps", "rate_stop_radps", "coord_stop_m", "hold_stop")
 _POS_SCALE = 10.0  # obs 0-2 are the path-frame errors ÷ 10
 
 
@@ -198,6 +200,12 @@ class GateConfig:
         object.__setattr__(self, "axis_scale", sc)
         if self.kind != AGENT_KIND:
             raise ValueError(f"kind must be {AGENT_KIND!r}, got {self.kind!r}")
+
+    @property
+    def envelope_on(self) -> bool:
+        """True if :func:`envelope` can return anything but ones: one of its parts (braking,
+        rotation, coordination, ρ hold) has a stop value > 0."""
+        return any(getattr(self, k) > 0.0 for k in _ENVELOPE_STOPS)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -316,12 +324,7 @@ def applied_residual(
     ``cfg.settle_stop`` > 0)."""
     a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
     out = a * g[:, None] * scale
-    if (
-        cfg.du_stop_mps > 0.0
-        or cfg.rate_stop_radps > 0.0
-        or cfg.coord_stop_m > 0.0
-        or cfg.hold_stop > 0.0
-    ):
+    if cfg.envelope_on:
         out *= envelope(obs, a, cfg)
     if cfg.settle_stop > 0.0:
         if settle is None:
