@@ -9,12 +9,12 @@ Runs the base law of the shipped generalist (``agents/tuned/mixed_v1_guards.json
 residual) on the first ``--draws`` disturbed draws (noise or current on) of the
 distribution's training seed range, episode seeds 0 and 1, and reports the percentiles of σ
 (``uuv_marl.rl.gated.settle_sigma``, filter 200 steps, gate e0 = 2 m, φ0 = 0.5 rad) and of
-the gate's ρ over the steps with t ≥ 60 s of the surviving episodes, and the bands
-(two significant digits) [p90, p99] and [p99, 2 p99] (round 7's S1 and S2 on
-``mixed_v1``) and [2 p99, 4 p99] (round 8's S3 and S4 are [p99, 2 p99] and [2 p99, 4 p99]
-on ``mixed_v1_turns``). It also reports the percentiles of the law's |(D⁻¹Lγ)_i| (the
-observation's coordination error, m) over the same steps and the bands C1 = [p90, p99] and
-C2 = [p99, 2 p99] of the coordination envelope (round 9, on ``mixed_v1``).
+the gate's ρ over the steps with t ≥ 60 s of the surviving episodes, and the σ bands
+(two significant digits) ``p90_p99``, ``p99_2p99`` and ``2p99_4p99``: on ``mixed_v1`` the
+first two are round 7's S1 and S2, on ``mixed_v1_turns`` the last two round 8's S3 and S4.
+It also reports the percentiles of the law's |(D⁻¹Lγ)_i| (the observation's coordination
+error, m) over the same steps and the bands ``coord_p90_p99`` and ``coord_p99_2p99``:
+round 9's C1 and C2 on ``mixed_v1``.
 """
 
 from __future__ import annotations
@@ -90,12 +90,11 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1), distribution: str = "mixed_
         "sigma_percentiles": dict(zip(map(str, q), map(float, ps), strict=True)),
         "rho_percentiles": dict(zip(map(str, q), map(float, pr), strict=True)),
         "coord_abs_m_percentiles": dict(zip(map(str, q), map(float, pc), strict=True)),
-        "S1": [_sig2(ps[1]), _sig2(ps[2])],
-        "S2": [_sig2(ps[2]), _sig2(2 * ps[2])],
+        "p90_p99": [_sig2(ps[1]), _sig2(ps[2])],
         "p99_2p99": [_sig2(ps[2]), _sig2(2 * ps[2])],
         "2p99_4p99": [_sig2(2 * ps[2]), _sig2(4 * ps[2])],
-        "C1": [_sig2(pc[1]), _sig2(pc[2])],
-        "C2": [_sig2(pc[2]), _sig2(2 * pc[2])],
+        "coord_p90_p99": [_sig2(pc[1]), _sig2(pc[2])],
+        "coord_p99_2p99": [_sig2(pc[2]), _sig2(2 * pc[2])],
     }
 
 
