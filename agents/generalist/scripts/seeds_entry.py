@@ -9,7 +9,8 @@ Usage (from the repository root):
 Every number comes from a file a command wrote: a run's ``config.json`` (command, steps,
 wall time, throughput, draws) and ``evaluations.json`` (its best selection score), and an
 ensemble's ``uuv-marl evaluate --selection`` JSONs ``PREFIX.mixed_v1.json`` and
-``PREFIX.mixed_v2.json`` (the selection rule's two scores and their mean), and an agent's
+``PREFIX.mixed_v2.json`` (the selection rule's two scores and their mean; also
+``PREFIX.mixed_v1_turns.json`` and ``PREFIX.mixed_v1_full.json`` where they exist), and an agent's
 ``uuv-marl evaluate --suite`` JSON (its ``summary``; with two or more ``--suite``, the
 entry's ``suite_mean_std`` holds every summary key's mean and sample std, ddof 1, over
 them).  Nothing is typed by hand.
@@ -23,6 +24,9 @@ import os
 import statistics
 
 from uuv_marl.rl import agent_files as AF
+
+#: selection sets recorded when their JSON exists (rounds 8-11); not in the rule mean
+EXTRA_SETS = ("mixed_v1_turns", "mixed_v1_full")
 
 SEEDS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "seeds.json")
 
@@ -52,12 +56,15 @@ def run_entry(group: str, d: str) -> dict:
 def ensemble_entry(name: str, prefix: str) -> dict:
     out: dict = {"name": name}
     scores = []
-    for dist in ("mixed_v1", "mixed_v2"):
+    for dist in ("mixed_v1", "mixed_v2") + EXTRA_SETS:
+        if dist in EXTRA_SETS and not os.path.exists(f"{prefix}.{dist}.json"):
+            continue
         with open(f"{prefix}.{dist}.json") as f:
             s = json.load(f)
         out[dist] = {"cost_vs_base": s["cost_vs_base"], "worst_cost_vs_base": s["worst_cost_vs_base"],
                      "max_ss_excess_m": s["max_ss_excess_m"], "file": os.path.basename(f.name)}  # fmt: skip
-        scores.append(s["cost_vs_base"])
+        if dist not in EXTRA_SETS:
+            scores.append(s["cost_vs_base"])
     out["rule_mean"] = sum(scores) / len(scores)
     return out
 
