@@ -25,6 +25,8 @@ import statistics
 
 from uuv_marl.rl import agent_files as AF
 
+#: the selection sets every entry has; ``rule_mean`` is their mean score
+RULE_SETS = ("mixed_v1", "mixed_v2")
 #: selection sets recorded when their JSON exists (rounds 8-11); not in the rule mean
 EXTRA_SETS = ("mixed_v1_turns", "mixed_v1_full")
 
@@ -55,17 +57,13 @@ def run_entry(group: str, d: str) -> dict:
 
 def ensemble_entry(name: str, prefix: str) -> dict:
     out: dict = {"name": name}
-    scores = []
-    for dist in ("mixed_v1", "mixed_v2") + EXTRA_SETS:
-        if dist in EXTRA_SETS and not os.path.exists(f"{prefix}.{dist}.json"):
-            continue
+    extra = tuple(d for d in EXTRA_SETS if os.path.exists(f"{prefix}.{d}.json"))
+    for dist in RULE_SETS + extra:
         with open(f"{prefix}.{dist}.json") as f:
             s = json.load(f)
         out[dist] = {"cost_vs_base": s["cost_vs_base"], "worst_cost_vs_base": s["worst_cost_vs_base"],
                      "max_ss_excess_m": s["max_ss_excess_m"], "file": os.path.basename(f.name)}  # fmt: skip
-        if dist not in EXTRA_SETS:
-            scores.append(s["cost_vs_base"])
-    out["rule_mean"] = sum(scores) / len(scores)
+    out["rule_mean"] = sum(out[d]["cost_vs_base"] for d in RULE_SETS) / len(RULE_SETS)
     return out
 
 
