@@ -33,7 +33,10 @@ SG_U, SG_W, SG_T = 37, 38, 39
 # integral LOS (uuv_marl.control.paper.ilos_rate): integral gains σ_y, σ_z of the lateral
 # and vertical LOS (0 = off, the paper's LOS)
 ILOS_Y, ILOS_Z = 40, 41
-NG = 42
+# integrator zone of the integral LOS (uuv_marl.control.paper.ilos_zone): the integrators
+# run at full rate for |error| <= b, fade out linearly to 0 at 2b (m; inf = no zone)
+ILOS_BAND = 42
+NG = 43
 
 # ---- controller state C (B, N, NC)
 C_TAU, C_S, C_R1F, C_Q1F, C_VDF, C_IPSI, C_ITH, C_IU = range(8)
@@ -129,6 +132,7 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
     G[:, SG_T] = 0.0
     G[:, ILOS_Y] = 0.0  # integral LOS off (the paper's LOS (4)-(5))
     G[:, ILOS_Z] = 0.0
+    G[:, ILOS_BAND] = np.inf  # no integrator zone
     check_los_gains(G)
     return G
 

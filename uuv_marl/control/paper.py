@@ -67,6 +67,19 @@ def ilos_rate(eps, e, e_eff):
 
 
 @njit(cache=True, inline="always")
+def ilos_zone(band, e):
+    """Integrator zone of the integral LOS (not in the paper; docs/controller.md, Integral
+    LOS): the factor 1 for |e| ≤ b, 1 − (|e| − b)/b between b and 2b, 0 beyond, that
+    multiplies the integrator's rate (:func:`ilos_rate`).  b = ``band`` (m); b = ∞ is no
+    zone (factor 1).  The integrators then only run near the path: a far-off approach, which
+    crosses the path once on its way in, cannot wind them up, while a steady offset under a
+    current (a fraction of a metre) is inside the zone and is integrated away."""
+    if band == math.inf:
+        return 1.0
+    return min(1.0, max(0.0, 2.0 - abs(e) / band))
+
+
+@njit(cache=True, inline="always")
 def error_rates(xd, yd, zd, dx, dy, dz, sp, sdot, c1, c2, cpf, spf, ctf, stf, x1, y1, z1):
     """Cross-track and vertical error rates (ẏ1, ż1) of the error kinematics (3), corrected
     (docs/model.md, Path frame and errors (3)): ė = R_Fᵀ(ṗ − t̂ ṡ) − ω_F × e with
@@ -232,8 +245,8 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     y1dot, z1dot = error_rates(
         xd, yd, zd, pe[3], pe[4], pe[5], sp, sdot, c1, c2, cpf, spf, ctf, stf, x1, y1, z1
     )
-    yi_dot = ilos_rate(g[L.EPS1], y1, y_eff)
-    zi_dot = ilos_rate(g[L.EPS2], z1, z_eff)
+    yi_dot = ilos_rate(g[L.EPS1], y1, y_eff) * ilos_zone(g[L.ILOS_BAND], y1)
+    zi_dot = ilos_rate(g[L.EPS2], z1, z_eff) * ilos_zone(g[L.ILOS_BAND], z1)
     dpsi_dot = los_yaw_rate(dAy, Ay, y1dot + s_y * yi_dot)
     dth_dot = los_pitch_rate(dAz, Az, z1dot + s_z * zi_dot)
 

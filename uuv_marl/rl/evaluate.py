@@ -378,7 +378,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--direct-agent", metavar="PATH", default=None, help="direct-mode agent")
     p.add_argument("--tuned", metavar="FILE", default=None,
                    help="tuned gains JSON (default: agents/tuned/<scenario>.json; suite: "
-                   "the suite's file)")  # fmt: skip
+                   "the suite's file; --selection: the law the score compares with, "
+                   "default the agent's own base gains)")  # fmt: skip
     p.add_argument("--duration", type=positive_float, default=None, help="override duration, s")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--no-progress", action="store_true", help="suite: no progress bar")
@@ -465,10 +466,14 @@ def _run_selection(args: argparse.Namespace) -> int:
 
     if args.agent is None:
         raise CLIError("--selection needs --agent DIR")
-    for flag in ("direct_agent", "tuned", "duration"):
+    for flag in ("direct_agent", "duration"):
         if getattr(args, flag) is not None:
             raise CLIError(f"--{flag.replace('_', '-')} is not supported with --selection")
     fn, info, _ = _load_agents(args)["residual"]
+    reference = None
+    if args.tuned is not None:
+        with open(args.tuned) as f:
+            reference = json.load(f)
     seed0 = S.DEFAULT_EPISODE_SEEDS[0] if args.seed0 is None else int(args.seed0)
     n_ep = len(S.DEFAULT_EPISODE_SEEDS) if args.episodes is None else int(args.episodes)
     try:
@@ -477,10 +482,13 @@ def _run_selection(args: argparse.Namespace) -> int:
             args.selection,
             n_draws=args.draws or S.DEFAULT_DRAWS,
             episode_seeds=tuple(range(seed0, seed0 + n_ep)),
+            reference=reference,
         )
     except ValueError as exc:
         raise CLIError(str(exc)) from exc
     rec = {"agent": args.agent, **rec}
+    if args.tuned is not None:
+        rec["reference_file"] = args.tuned
     print(S.format_score(rec))
     if args.json:
         _write_json(args.json, rec)

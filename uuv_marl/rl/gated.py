@@ -681,6 +681,7 @@ def write_ensemble(
     members: list[str],
     gate: dict | None = None,
     disagree_scale: float | None = None,
+    base_gains: str | None = None,
 ) -> dict:
     """Write an ensemble agent directory ``out`` of the gated agent dirs ``members``
     (copied into ``out/member<k>/`` with their config, models and base gains); returns its
@@ -688,7 +689,9 @@ def write_ensemble(
     and the hold, which never change what the policy sees) in every member's gate, e.g.
     a hold added after training; it is recorded as ``gate_overrides``.
     ``disagree_scale``: the fallback where the members disagree (:class:`EnsemblePolicy`;
-    None = off).  Refuses members
+    None = off).  ``base_gains``: a tuned-gains JSON file that replaces every member's
+    ``base_gains.json``, i.e. another analytic law under the same policies (the policies'
+    inputs keep their definition; recorded as ``base_gains_override``).  Refuses members
     that are not gated agents or that differ in gate or base gains (checked by loading the
     result)."""
     import shutil
@@ -705,6 +708,14 @@ def write_ensemble(
             f"ensemble gate: {bad} cannot be changed after training (they change the policy's "
             f"input); allowed: {list(OUTPUT_STAGE_KEYS)}"
         )
+    if base_gains is not None:
+        from uuv_marl.rl.tune import apply_gains, paper_gains
+        from uuv_marl.scenario import load_scenario
+
+        with open(base_gains) as f:
+            bg = json.load(f)
+        sc = load_scenario("paper_v0")
+        apply_gains(sc, dict(paper_gains(sc), **bg.get("gains", {})))  # checks the values
     os.makedirs(out, exist_ok=True)
     names = []
     for k, m in enumerate(members):
@@ -717,6 +728,10 @@ def write_ensemble(
             src = os.path.join(m, fn)
             if os.path.exists(src):
                 shutil.copy2(src, os.path.join(dst, fn))
+        if base_gains is not None:
+            if not c.get("base_gains"):
+                raise ValueError(f"{m}: has no base gains to replace")
+            shutil.copy2(base_gains, os.path.join(dst, c["base_gains"]))
         if gate:
             c["agent"] = GateConfig.from_dict({**c["agent"], **gate}).to_dict()
             with open(os.path.join(dst, AF.CONFIG), "w") as f:
@@ -729,6 +744,8 @@ def write_ensemble(
         "combine": _combine_text(disagree_scale),
         "gate_overrides": gate,
     }
+    if base_gains is not None:
+        cfg["base_gains_override"] = os.path.abspath(base_gains)
     if disagree_scale is not None:
         cfg["disagree_scale"] = disagree_scale
     with open(os.path.join(out, AF.CONFIG), "w") as f:
@@ -761,6 +778,9 @@ def add_parser(subparsers):
     p.add_argument("--disagree-scale", type=float, default=None, metavar="S",
                    help="fall back towards the base law where the members disagree: the "
                    "mean action times 1/(1 + (spread/S)^2) (default: off)")  # fmt: skip
+    p.add_argument("--base-gains", default=None, metavar="FILE",
+                   help="a tuned-gains JSON that replaces every member's base law, e.g. "
+                   "agents/tuned/mixed_v1_zone.json (default: the members' own)")  # fmt: skip
     p.set_defaults(handler=_run_ensemble)
     return p
 
@@ -773,8 +793,12 @@ def _run_ensemble(args) -> int:
         if not os.path.isfile(os.path.join(m, "config.json")):
             raise CLIError(f"{m}: not an agent directory (no config.json)")
     gate = parse_sets(args.gate, "--gate")  # values are checked by GateConfig.from_dict
+    if args.base_gains is not None and not os.path.isfile(args.base_gains):
+        raise CLIError(f"--base-gains: file not found: {args.base_gains}")
     try:
-        cfg = write_ensemble(args.out, list(args.members), gate, args.disagree_scale)
+        cfg = write_ensemble(
+            args.out, list(args.members), gate, args.disagree_scale, args.base_gains
+        )
     except ValueError as exc:
         raise CLIError(str(exc)) from exc
     print(f"wrote {args.out}: ensemble of {len(cfg['members'])} members")

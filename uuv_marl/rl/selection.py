@@ -121,12 +121,16 @@ def score_agent(
     distribution: str,
     n_draws: int = DEFAULT_DRAWS,
     episode_seeds: Sequence[int] = DEFAULT_EPISODE_SEEDS,
+    reference: dict | None = None,
 ) -> dict:
     """Score ``agent`` = ``uuv_marl.rl.evaluate.load_agent(DIR)`` (a gated residual agent or
     an ensemble, with its own base gains) on the first ``n_draws`` selection draws of
     ``distribution``, as training does; the record of :func:`selection_score` plus what was
-    scored."""
+    scored.  ``reference``: the gains (a ``tune`` JSON dict) of the law the score compares
+    with (``base_cost`` etc.; default: the agent's own base gains), so that agents on
+    different base laws can be scored against one law; the agent always runs on its own."""
     from uuv_marl.distribution import SEED_RANGES, load_distribution
+    from uuv_marl.rl.tune import gains_from_json
 
     pol, info = agent
     if not info.get("base_gains"):
@@ -134,7 +138,11 @@ def score_agent(
                          "(uuv-marl train --distribution / ensemble)")  # fmt: skip
     dist = load_distribution(distribution)
     sel = selection_set(dist, None, n_draws, SEED_RANGES)
-    gains, base, analytic = selection_baselines(sel, episode_seeds, info["base_gains"])
+    gains, base, analytic = selection_baselines(
+        sel, episode_seeds, info["base_gains"] if reference is None else reference
+    )
+    if reference is not None:
+        gains = [gains_from_json(sc, info["base_gains"]) for sc, _ in sel]
     rec = selection_score(lambda: pol, sel, episode_seeds, gains, base, analytic, info["alpha"])
     lo = SEED_RANGES["select"][0]
     rec.update(
@@ -142,6 +150,8 @@ def score_agent(
         select_seeds=[lo, lo + len(sel) - 1],
         episode_seeds=list(episode_seeds),
     )
+    if reference is not None:
+        rec["reference_gains"] = reference.get("gains")
     return rec
 
 

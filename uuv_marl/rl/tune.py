@@ -96,6 +96,8 @@ GUARD_WIDTH_DEG = 15.0
 SURGE_GUARD_WIDTH_MPS = 0.5
 #: largest accepted integral-LOS gain σ (uuv_marl.control.paper.ilos_rate)
 ILOS_MAX = 10.0
+#: largest accepted integrator zone b of the integral LOS, m (uuv_marl.control.paper.ilos_zone)
+ILOS_BAND_MAX = 100.0
 
 
 def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
@@ -106,7 +108,9 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     residual scale τ_max of M_y).  With ``g["surge_guard_mps"]`` the surge guard is on
     at that floor (ramp ``surge_guard_width_mps``, default 0.5 m/s; thrust
     ``surge_guard_thrust``, default τ_max of T_x).  ``g["ilos_y"]`` / ``g["ilos_z"]`` switch
-    on the integral LOS of the lateral / vertical loop with that integral gain σ."""
+    on the integral LOS of the lateral / vertical loop with that integral gain σ, and
+    ``g["ilos_band_m"]`` limits its integrators to the zone |error| < 2b
+    (:func:`uuv_marl.control.paper.ilos_zone`; default: no zone)."""
     from uuv_marl.control import layout as L
     from uuv_marl.residual import TAU_MAX
     from uuv_marl.validators import _num
@@ -131,6 +135,8 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     for key, col in (("ilos_y", L.ILOS_Y), ("ilos_z", L.ILOS_Z)):
         if g.get(key) is not None:
             G[:, col] = _num(g[key], key, ge=0.0, le=ILOS_MAX)
+    if g.get("ilos_band_m") is not None:
+        G[:, L.ILOS_BAND] = _num(g["ilos_band_m"], "ilos_band_m", gt=0.0, le=ILOS_BAND_MAX)
     G[:, L.K1] = g["k1"]
     G[:, L.K2] = g["k2"]
     G[:, L.EPS1] = g["eps1"]
