@@ -125,6 +125,31 @@ def test_cli_writes_an_ensemble_that_evaluate_loads(tmp_path, capsys):
     assert "not an agent directory" in capsys.readouterr().err
 
 
+def test_base_gains_replace_every_members_law(tmp_path, capsys):
+    """``ensemble --base-gains FILE``: the same policies on another analytic law (round 12)."""
+    zone = ROOT / "agents" / "tuned" / "mixed_v1_zone.json"
+    out = tmp_path / "z"
+    m1 = _shifted_copy(_member(), tmp_path / "m1", 0.3)
+    args = ["ensemble", "--out", str(out), str(_member()), str(m1), "--base-gains", str(zone)]
+    assert main(args) == 0
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["base_gains_override"] == str(zone)
+    _, info = load_agent(str(out))
+    assert info["base_gains"] == json.loads(zone.read_text())
+    assert info["base_gains"]["gains"]["ilos_band_m"] == 0.5
+    _, own = load_agent(str(_member()))
+    assert "ilos_band_m" not in own["base_gains"]["gains"]  # the source is untouched
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"gains": {"ilos_band_m": -1.0}}))
+    capsys.readouterr()
+    assert main(["ensemble", "--out", str(tmp_path / "b"), str(_member()), "--base-gains",
+                 str(bad)]) == 2  # fmt: skip
+    assert "ilos_band_m" in capsys.readouterr().err
+    assert main(["ensemble", "--out", str(tmp_path / "c"), str(_member()), "--base-gains",
+                 str(tmp_path / "none.json")]) == 2  # fmt: skip
+    assert "--base-gains: file not found" in capsys.readouterr().err
+
+
 def test_output_stage_gate_settings_only(tmp_path, capsys):
     out = tmp_path / "e"
     cfg = write_ensemble(str(out), [str(_member())], {"hold_start": 0.3, "hold_stop": 0.5})

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from uuv_marl.control import layout as L
-from uuv_marl.control.paper import ilos_rate
+from uuv_marl.control.paper import ilos_rate, ilos_zone
 from uuv_marl.rl.episodes import run_episodes
 from uuv_marl.rl.tune import apply_gains
+from uuv_marl.distribution import load_distribution
 from uuv_marl.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -62,3 +63,42 @@ def test_integral_los_removes_the_steady_error_under_a_constant_current():
     assert p["ss_abs_cross_track_m"] > 0.1
     assert i["ss_abs_cross_track_m"] < 0.2 * p["ss_abs_cross_track_m"]
     assert i["ss_abs_vertical_m"] <= p["ss_abs_vertical_m"] + 1e-3
+
+
+def test_zone_factor():
+    zone = getattr(ilos_zone, "py_func", ilos_zone)
+    assert zone(float("inf"), 1e6) == 1.0  # no zone
+    for e in (0.0, 0.3, -0.5):
+        assert zone(0.5, e) == 1.0
+    assert zone(0.5, 0.75) == pytest.approx(0.5) and zone(0.5, -0.75) == pytest.approx(0.5)
+    for e in (1.0, -1.0, 20.0):
+        assert zone(0.5, e) == 0.0
+    sc = load_scenario("line8_v0")
+    assert (L.pack_gains(sc)[:, L.ILOS_BAND] == np.inf).all()
+    assert (apply_gains(sc, _tuned(ilos_y=0.5, ilos_band_m=0.5))[:, L.ILOS_BAND] == 0.5).all()
+    for bad in (0.0, -1.0, float("nan"), 1e3):
+        with pytest.raises(ValueError, match="ilos_band_m"):
+            apply_gains(sc, _tuned(ilos_y=0.5, ilos_band_m=bad))
+
+
+def test_zone_stops_the_windup_of_a_far_off_start_and_keeps_the_current_removed():
+    """Tune draw 100006 of mixed_v1 (no current; starts metres off the paths): the plain
+    integral LOS winds up on the approach and leaves centimetres of steady error where the
+    law without it reaches ~0; with the 0.5 m zone the integrators barely move.  Under the
+    constant current the zone still removes the steady error."""
+    il = json.loads((ROOT / "agents/tuned/mixed_v1_ilos.json").read_text())["gains"]
+    ilos = {"ilos_y": il["ilos_y"], "ilos_z": il["ilos_z"]}
+    sc = load_distribution("mixed_v1").sample(100_006)
+    res = {
+        k: run_episodes(sc, [0], None, gains=apply_gains(sc, _tuned(**v)))
+        for k, v in (("p", {}), ("i", ilos), ("z", dict(ilos, ilos_band_m=0.5)))
+    }
+    assert all(r["failure_rate"] == 0.0 for r in res.values())
+    ss = {k: r["ss_abs_cross_track_m"] for k, r in res.items()}
+    assert ss["p"] < 0.005 and ss["i"] > 0.02  # the plain integral LOS has wound up
+    assert ss["z"] < 0.2 * ss["i"]
+    cur = load_scenario("line8_v0").replace(**CURRENT)
+    p = run_episodes(cur, [0], None, gains=apply_gains(cur, _tuned()))
+    z = run_episodes(cur, [0], None, gains=apply_gains(cur, _tuned(ilos_y=0.5, ilos_band_m=0.5)))
+    assert z["failure_rate"] == 0.0
+    assert z["ss_abs_cross_track_m"] < 0.2 * p["ss_abs_cross_track_m"]

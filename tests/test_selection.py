@@ -1,6 +1,7 @@
 """``uuv-marl evaluate --selection D``: the model-selection score of training, for any agent."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -13,6 +14,8 @@ pytestmark = pytest.mark.jit_only
 from uuv_marl.cli import main  # noqa: E402
 from uuv_marl.rl.evaluate import load_agent  # noqa: E402
 from uuv_marl.rl.selection import format_score, score_agent  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
@@ -70,4 +73,34 @@ def test_cli_selection_writes_json_and_refuses_bad_flags(tiny_agent, tmp_path, c
     assert "--draws belongs to --selection" in capsys.readouterr().err
     rc = main(["evaluate", "--agent", str(out), "--selection", "mixed_v1", "--tuned", "x.json"])
     assert rc == 2
+    assert "--tuned: file not found" in capsys.readouterr().err
     assert main(["evaluate", "--agent", str(out), "--selection", "nope_v9"]) == 2
+
+
+def test_reference_law_changes_only_the_comparison(tiny_agent, tmp_path):
+    """``--tuned FILE`` with --selection: the score compares with that law, while the agent
+    still runs on its own base gains (round 12 scores agents on two base laws against one)."""
+    out, cfg = tiny_agent
+    seeds = tuple(cfg["eval"]["episode_seeds"])
+    agent = load_agent(str(out))
+    own = json.loads((out / "base_gains.json").read_text())
+    zone = json.loads((ROOT / "agents/tuned/mixed_v1_zone.json").read_text())
+    rec = score_agent(agent, "mixed_v1", n_draws=2, episode_seeds=seeds)
+    same = score_agent(agent, "mixed_v1", n_draws=2, episode_seeds=seeds, reference=own)
+    other = score_agent(agent, "mixed_v1", n_draws=2, episode_seeds=seeds, reference=zone)
+    assert "reference_gains" not in rec and other["reference_gains"] == zone["gains"]
+    for a, b, c in zip(rec["per_scenario"], same["per_scenario"], other["per_scenario"]):
+        assert a["mean_cost"] == b["mean_cost"] == c["mean_cost"]  # the agent is the same
+        assert a["base_cost"] == b["base_cost"]
+        assert c["base_cost"] != a["base_cost"]  # another law to compare with
+    assert same["cost_vs_base"] == rec["cost_vs_base"] != other["cost_vs_base"]
+    js = tmp_path / "z.json"
+    rc = main(["evaluate", "--agent", str(out), "--selection", "mixed_v1", "--draws", "2",
+               "--episodes", "1", "--seed0", str(seeds[0]), "--tuned",
+               str(ROOT / "agents/tuned/mixed_v1_zone.json"), "--json", str(js)])  # fmt: skip
+    assert rc == 0
+    got = json.loads(js.read_text())
+    assert got["reference_file"].endswith("mixed_v1_zone.json")
+    assert [p["base_cost"] for p in got["per_scenario"]] == [
+        p["base_cost"] for p in other["per_scenario"]
+    ]
