@@ -9,9 +9,9 @@ import pytest
 
 from uuv_marl.control import layout as L
 from uuv_marl.control.paper import ilos_rate, ilos_zone
+from uuv_marl.distribution import load_distribution
 from uuv_marl.rl.episodes import run_episodes
 from uuv_marl.rl.tune import apply_gains
-from uuv_marl.distribution import load_distribution
 from uuv_marl.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent

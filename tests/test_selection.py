@@ -89,7 +89,8 @@ def test_reference_law_changes_only_the_comparison(tiny_agent, tmp_path):
     same = score_agent(agent, "mixed_v1", n_draws=2, episode_seeds=seeds, reference=own)
     other = score_agent(agent, "mixed_v1", n_draws=2, episode_seeds=seeds, reference=zone)
     assert "reference_gains" not in rec and other["reference_gains"] == zone["gains"]
-    for a, b, c in zip(rec["per_scenario"], same["per_scenario"], other["per_scenario"]):
+    per = (rec["per_scenario"], same["per_scenario"], other["per_scenario"])
+    for a, b, c in zip(*per, strict=True):
         assert a["mean_cost"] == b["mean_cost"] == c["mean_cost"]  # the agent is the same
         assert a["base_cost"] == b["base_cost"]
         assert c["base_cost"] != a["base_cost"]  # another law to compare with

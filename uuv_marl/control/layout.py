@@ -36,7 +36,10 @@ ILOS_Y, ILOS_Z = 40, 41
 # integrator zone of the integral LOS (uuv_marl.control.paper.ilos_zone): the integrators
 # run at full rate for |error| <= b, fade out linearly to 0 at 2b (m; inf = no zone)
 ILOS_BAND = 42
-NG = 43
+# settle gate of the integral LOS (uuv_marl.control.paper.ilos_zone on the error rate): full
+# rate for |error rate| <= r, fading to 0 at 2r (m/s; inf = no gate)
+ILOS_RATE_BAND = 43
+NG = 44
 
 # ---- controller state C (B, N, NC)
 C_TAU, C_S, C_R1F, C_Q1F, C_VDF, C_IPSI, C_ITH, C_IU = range(8)
@@ -133,6 +136,7 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
     G[:, ILOS_Y] = 0.0  # integral LOS off (the paper's LOS (4)-(5))
     G[:, ILOS_Z] = 0.0
     G[:, ILOS_BAND] = np.inf  # no integrator zone
+    G[:, ILOS_RATE_BAND] = np.inf  # no settle gate
     check_los_gains(G)
     return G
 

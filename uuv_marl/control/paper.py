@@ -73,7 +73,9 @@ def ilos_zone(band, e):
     multiplies the integrator's rate (:func:`ilos_rate`).  b = ``band`` (m); b = ∞ is no
     zone (factor 1).  The integrators then only run near the path: a far-off approach, which
     crosses the path once on its way in, cannot wind them up, while a steady offset under a
-    current (a fraction of a metre) is inside the zone and is integrated away."""
+    current (a fraction of a metre) is inside the zone and is integrated away.  The same
+    factor on the error *rate* (e = ẏ1 or ż1, b = r in m/s, ``ilos_rate_band_m_s``) is the
+    settle gate: the integrators run only while the error has stopped changing."""
     if band == math.inf:
         return 1.0
     return min(1.0, max(0.0, 2.0 - abs(e) / band))
@@ -245,8 +247,16 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     y1dot, z1dot = error_rates(
         xd, yd, zd, pe[3], pe[4], pe[5], sp, sdot, c1, c2, cpf, spf, ctf, stf, x1, y1, z1
     )
-    yi_dot = ilos_rate(g[L.EPS1], y1, y_eff) * ilos_zone(g[L.ILOS_BAND], y1)
-    zi_dot = ilos_rate(g[L.EPS2], z1, z_eff) * ilos_zone(g[L.ILOS_BAND], z1)
+    yi_dot = (
+        ilos_rate(g[L.EPS1], y1, y_eff)
+        * ilos_zone(g[L.ILOS_BAND], y1)
+        * ilos_zone(g[L.ILOS_RATE_BAND], y1dot)
+    )
+    zi_dot = (
+        ilos_rate(g[L.EPS2], z1, z_eff)
+        * ilos_zone(g[L.ILOS_BAND], z1)
+        * ilos_zone(g[L.ILOS_RATE_BAND], z1dot)
+    )
     dpsi_dot = los_yaw_rate(dAy, Ay, y1dot + s_y * yi_dot)
     dth_dot = los_pitch_rate(dAz, Az, z1dot + s_z * zi_dot)
 

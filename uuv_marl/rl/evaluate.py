@@ -537,8 +537,12 @@ def _run_suite(args: argparse.Namespace) -> int:
         "wall_time_s": None,
         "cpu_time_s": None,
         "agents": {
-            k: {kk: vv for kk, vv in v[1].items() if kk != "base_gains"} for k, v in agents.items()
-        },  # fmt: skip
+            k: {
+                **{kk: vv for kk, vv in v[1].items() if kk != "base_gains"},
+                "base_gains": (v[1].get("base_gains") or {}).get("gains"),
+            }
+            for k, v in agents.items()
+        },
         "scenarios": scenarios,
     }
     if "residual" in agents:

@@ -110,7 +110,8 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     ``surge_guard_thrust``, default τ_max of T_x).  ``g["ilos_y"]`` / ``g["ilos_z"]`` switch
     on the integral LOS of the lateral / vertical loop with that integral gain σ, and
     ``g["ilos_band_m"]`` limits its integrators to the zone |error| < 2b
-    (:func:`uuv_marl.control.paper.ilos_zone`; default: no zone)."""
+    (:func:`uuv_marl.control.paper.ilos_zone`; default: no zone) and
+    ``g["ilos_rate_band_m_s"]`` to |error rate| < 2r (the settle gate; default: none)."""
     from uuv_marl.control import layout as L
     from uuv_marl.residual import TAU_MAX
     from uuv_marl.validators import _num
@@ -137,6 +138,10 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
             G[:, col] = _num(g[key], key, ge=0.0, le=ILOS_MAX)
     if g.get("ilos_band_m") is not None:
         G[:, L.ILOS_BAND] = _num(g["ilos_band_m"], "ilos_band_m", gt=0.0, le=ILOS_BAND_MAX)
+    if g.get("ilos_rate_band_m_s") is not None:
+        G[:, L.ILOS_RATE_BAND] = _num(
+            g["ilos_rate_band_m_s"], "ilos_rate_band_m_s", gt=0.0, le=ILOS_BAND_MAX
+        )
     G[:, L.K1] = g["k1"]
     G[:, L.K2] = g["k2"]
     G[:, L.EPS1] = g["eps1"]

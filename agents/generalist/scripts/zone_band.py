@@ -1,15 +1,24 @@
 """Round 12: the integrator zone b of the integral LOS, chosen on tune draws of mixed_v1.
 
-Usage (from the repository root; ~2 min on 2 cores with ``--jobs 2``):
+Usage (from the repository root; under a minute on 2 cores with ``--jobs 2``):
 
-    python agents/generalist/scripts/zone_band.py [--draws 24] [--jobs 2]
+    python agents/generalist/scripts/zone_band.py [--draws 24] [--jobs 2]   # round 12
+    python agents/generalist/scripts/zone_band.py --grid --draws 64         # round 13
+    python agents/generalist/scripts/zone_band.py --gate-grid --draws 64    # round 14
 
 The tuned law alone (``agents/tuned/mixed_v1_guards.json``) is run on the first ``--draws``
 draws of mixed_v1's ``tune`` seed range (episode seeds 0, 1) without integral LOS, with
 the integral gains of ``agents/tuned/mixed_v1_ilos.json`` and no zone, and with them and
 the zones b = 0.5, 1 and 2 m.  Prints, per variant, the mean and worst cost against the
 law without integral LOS, the largest steady-state excess over it (|y1| or |z1|, t >= 60 s)
-and the largest steady-state error (agents/generalist/README.md, "Round 12").
+and the largest steady-state error (agents/generalist/README.md, "Round 12").  With
+``--grid`` (round 13) the variants are the integral gains scaled by m = 1, 2, 4 with the
+zones b = 0.25, 0.5, 1 m, and the script applies round 13's choice: eligible are the
+variants with worst draw <= +0.005 and mean no higher than round 12's (m = 1, b = 0.5);
+the smallest largest steady-state excess wins (ties within 0.1 mm: the lower mean).
+With ``--gate-grid`` (round 14) the variants are round 12's law (m = 1, b = 0.5 m) and
+round 13's (m = 2, b = 0.25 m), each without and with the settle gate r = 0.005, 0.01,
+0.02, 0.05 m/s (``ilos_rate_band_m_s``), and the same choice is applied.
 """
 
 from __future__ import annotations
@@ -23,17 +32,36 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[3]
 BANDS = (0.5, 1.0, 2.0)
+GRID_M = (1.0, 2.0, 4.0)
+GRID_B = (0.25, 0.5, 1.0)
+GATE_LAWS = ((1.0, 0.5), (2.0, 0.25))
+GATE_R = (0.005, 0.01, 0.02, 0.05)
+ROUND12 = "m = 1, b = 0.5 m"
 
 
-def variants() -> dict[str, dict]:
+def variants(grid: bool | str = False) -> dict[str, dict]:
     il = json.loads((ROOT / "agents/tuned/mixed_v1_ilos.json").read_text())["gains"]
     ilos = {"ilos_y": il["ilos_y"], "ilos_z": il["ilos_z"]}
-    out = {"none": {}, "no zone": ilos}
+    out: dict[str, dict] = {"none": {}}
+    if grid == "gate":
+        for m, b in GATE_LAWS:
+            g = dict({k: m * v for k, v in ilos.items()}, ilos_band_m=b)
+            out[f"m = {m:g}, b = {b:g} m"] = g
+            for r in GATE_R:
+                out[f"m = {m:g}, b = {b:g} m, r = {r:g} m/s"] = dict(g, ilos_rate_band_m_s=r)
+        return out
+    if grid:
+        for m in GRID_M:
+            for b in GRID_B:
+                g = {k: m * v for k, v in ilos.items()}
+                out[f"m = {m:g}, b = {b:g} m"] = dict(g, ilos_band_m=b)
+        return out
+    out["no zone"] = ilos
     out.update({f"b = {b:g} m": dict(ilos, ilos_band_m=b) for b in BANDS})
     return out
 
 
-def run_draw(seed: int) -> dict[str, tuple[float, float, float]]:
+def run_draw(seed: int, grid: bool | str = False) -> dict[str, tuple[float, float, float]]:
     from uuv_marl.distribution import load_distribution
     from uuv_marl.rl.episodes import run_episodes
     from uuv_marl.rl.tune import apply_gains
@@ -41,7 +69,7 @@ def run_draw(seed: int) -> dict[str, tuple[float, float, float]]:
     base = json.loads((ROOT / "agents/tuned/mixed_v1_guards.json").read_text())["gains"]
     sc = load_distribution("mixed_v1").sample(seed)
     row = {}
-    for name, v in variants().items():
+    for name, v in variants(grid).items():
         m = run_episodes(sc, [0, 1], None, gains=apply_gains(sc, {**base, **v}))
         row[name] = (m["mean_cost"], m["ss_abs_cross_track_m"], m["ss_abs_vertical_m"])
     return row
@@ -53,18 +81,31 @@ def main(argv=None) -> str:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--draws", type=int, default=24)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--grid", action="store_true", help="round 13's grid and choice")
+    ap.add_argument("--gate-grid", action="store_true", help="round 14's grid and choice")
     a = ap.parse_args(argv)
+    grid: bool | str = "gate" if a.gate_grid else a.grid
     lo = SEED_RANGES["tune"][0]
+    seeds = range(lo, lo + a.draws)
     with ProcessPoolExecutor(a.jobs) as ex:
-        rows = list(ex.map(run_draw, range(lo, lo + a.draws)))
+        rows = list(ex.map(run_draw, seeds, [grid] * len(seeds)))
     lines = ["| integrator zone | mean cost vs law | worst draw | largest ss excess | largest ss |",
              "|---|---|---|---|---|"]  # fmt: skip
-    for name in list(variants())[1:]:
+    stats = {}
+    for name in list(variants(grid))[1:]:
         rel = [r[name][0] / r["none"][0] - 1.0 for r in rows]
         exc = [max(r[name][1] - r["none"][1], r[name][2] - r["none"][2]) for r in rows]
         ss = [max(r[name][1], r[name][2]) for r in rows]
+        stats[name] = (float(np.mean(rel)), max(rel), max(exc))
         lines.append(f"| {name} | {np.mean(rel):+.4f} | {max(rel):+.4f} | "
                      f"{1000 * max(exc):+.1f} mm | {max(ss):.3f} m |")  # fmt: skip
+    if grid:
+        ref_mean = stats[ROUND12][0]
+        ok = {k: v for k, v in stats.items() if v[1] <= 0.005 and v[0] <= ref_mean}
+        best = min(v[2] for v in ok.values())
+        tied = {k: v for k, v in ok.items() if v[2] <= best + 1e-4}
+        win = min(tied, key=lambda k: tied[k][0])
+        lines.append(f"\neligible: {', '.join(ok)}\nround 13's choice: {win}")
     return "\n".join(lines)
 
 
