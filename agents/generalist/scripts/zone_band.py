@@ -5,6 +5,7 @@ Usage (from the repository root; under a minute on 2 cores with ``--jobs 2``):
     python agents/generalist/scripts/zone_band.py [--draws 24] [--jobs 2]   # round 12
     python agents/generalist/scripts/zone_band.py --grid --draws 64         # round 13
     python agents/generalist/scripts/zone_band.py --gate-grid --draws 64    # round 14
+    python agents/generalist/scripts/zone_band.py --z-grid --draws 64       # round 15
 
 The tuned law alone (``agents/tuned/mixed_v1_guards.json``) is run on the first ``--draws``
 draws of mixed_v1's ``tune`` seed range (episode seeds 0, 1) without integral LOS, with
@@ -18,7 +19,9 @@ variants with worst draw <= +0.005 and mean no higher than round 12's (m = 1, b 
 the smallest largest steady-state excess wins (ties within 0.1 mm: the lower mean).
 With ``--gate-grid`` (round 14) the variants are round 12's law (m = 1, b = 0.5 m) and
 round 13's (m = 2, b = 0.25 m), each without and with the settle gate r = 0.005, 0.01,
-0.02, 0.05 m/s (``ilos_rate_band_m_s``), and the same choice is applied.
+0.02, 0.05 m/s (``ilos_rate_band_m_s``), and the same choice is applied.  With
+``--z-grid`` (round 15): m = 1, 2, 4, 8 and b = 0.25, 0.5 m, each with the vertical
+integrator on and off (ilos_z = 0), and the same choice.
 """
 
 from __future__ import annotations
@@ -39,10 +42,21 @@ GATE_R = (0.005, 0.01, 0.02, 0.05)
 ROUND12 = "m = 1, b = 0.5 m"
 
 
+Z_GRID_M = (1.0, 2.0, 4.0, 8.0)
+Z_GRID_B = (0.25, 0.5)
+
+
 def variants(grid: bool | str = False) -> dict[str, dict]:
     il = json.loads((ROOT / "agents/tuned/mixed_v1_ilos.json").read_text())["gains"]
     ilos = {"ilos_y": il["ilos_y"], "ilos_z": il["ilos_z"]}
     out: dict[str, dict] = {"none": {}}
+    if grid == "z":
+        for m in Z_GRID_M:
+            for b in Z_GRID_B:
+                g = dict({k: m * v for k, v in ilos.items()}, ilos_band_m=b)
+                out[f"m = {m:g}, b = {b:g} m"] = g
+                out[f"m = {m:g}, b = {b:g} m, no z"] = dict(g, ilos_z=0.0)
+        return out
     if grid == "gate":
         for m, b in GATE_LAWS:
             g = dict({k: m * v for k, v in ilos.items()}, ilos_band_m=b)
@@ -83,8 +97,9 @@ def main(argv=None) -> str:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--grid", action="store_true", help="round 13's grid and choice")
     ap.add_argument("--gate-grid", action="store_true", help="round 14's grid and choice")
+    ap.add_argument("--z-grid", action="store_true", help="round 15's grid and choice")
     a = ap.parse_args(argv)
-    grid: bool | str = "gate" if a.gate_grid else a.grid
+    grid: bool | str = "z" if a.z_grid else ("gate" if a.gate_grid else a.grid)
     lo = SEED_RANGES["tune"][0]
     seeds = range(lo, lo + a.draws)
     with ProcessPoolExecutor(a.jobs) as ex:
@@ -105,7 +120,8 @@ def main(argv=None) -> str:
         best = min(v[2] for v in ok.values())
         tied = {k: v for k, v in ok.items() if v[2] <= best + 1e-4}
         win = min(tied, key=lambda k: tied[k][0])
-        lines.append(f"\neligible: {', '.join(ok)}\nround 13's choice: {win}")
+        rnd = {"gate": "round 14", "z": "round 15"}.get(grid, "round 13")
+        lines.append(f"\neligible: {', '.join(ok)}\n{rnd}'s choice: {win}")
     return "\n".join(lines)
 
 
