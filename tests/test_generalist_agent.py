@@ -70,9 +70,10 @@ def test_committed_report_reproduces(fresh):
     agent = fresh["agents"]["residual"]
     assert agent["kind"] == "ensemble" and agent["members"] == [f"member{k}" for k in range(6)]
     assert fresh["tuned_file"].endswith("agents/tuned/mixed_v1_guards.json")
-    # round 12: the members sit on the zone law, not on the comparison law
-    zone = json.loads((ROOT / "agents/tuned/mixed_v1_zone.json").read_text())["gains"]
-    assert agent["base_gains"] == zone and zone["ilos_band_m"] == 0.5
+    # rounds 12-15: the members sit on the zone law, not on the comparison law
+    zone = json.loads((ROOT / "agents/tuned/mixed_v1_zone3.json").read_text())["gains"]
+    assert agent["base_gains"] == zone
+    assert (zone["ilos_band_m"], zone["ilos_z"]) == (0.5, 0.0) and zone["ilos_y"] > 1.0
     gate = agent["gate"]
     assert gate["axis_scale"] == [1.0, 0.25, 1.0]
     assert (gate["du_start_mps"], gate["du_stop_mps"]) == (0.5, 1.0)

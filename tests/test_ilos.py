@@ -79,6 +79,23 @@ def test_zone_factor():
     for bad in (0.0, -1.0, float("nan"), 1e3):
         with pytest.raises(ValueError, match="ilos_band_m"):
             apply_gains(sc, _tuned(ilos_y=0.5, ilos_band_m=bad))
+    assert (L.pack_gains(sc)[:, L.ILOS_RATE_BAND] == np.inf).all()
+    G = apply_gains(sc, _tuned(ilos_y=0.5, ilos_rate_band_m_s=0.02))
+    assert (G[:, L.ILOS_RATE_BAND] == 0.02).all()
+    with pytest.raises(ValueError, match="ilos_rate_band_m_s"):
+        apply_gains(sc, _tuned(ilos_y=0.5, ilos_rate_band_m_s=0.0))
+
+
+def test_a_closed_settle_gate_stops_the_integrators():
+    """With the settle gate's r far below any error rate the integrators never run: the law
+    is the proportional LOS's, to round-off, even with a large integral gain."""
+    sc = load_scenario("line8_v0").replace(**CURRENT)
+    p = run_episodes(sc, [0], None, gains=apply_gains(sc, _tuned()))
+    shut = _tuned(ilos_y=0.5, ilos_z=0.5, ilos_rate_band_m_s=1e-12)
+    g = run_episodes(sc, [0], None, gains=apply_gains(sc, shut))
+    o = run_episodes(sc, [0], None, gains=apply_gains(sc, _tuned(ilos_y=0.5, ilos_z=0.5)))
+    assert g["ss_abs_cross_track_m"] == pytest.approx(p["ss_abs_cross_track_m"], rel=1e-3)
+    assert o["ss_abs_cross_track_m"] < 0.2 * p["ss_abs_cross_track_m"]
 
 
 def test_zone_stops_the_windup_of_a_far_off_start_and_keeps_the_current_removed():
