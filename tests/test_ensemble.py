@@ -129,6 +129,7 @@ def test_base_gains_replace_every_members_law(tmp_path, capsys):
     """``ensemble --base-gains FILE``: the same policies on another analytic law (round 12)."""
     zone = ROOT / "agents" / "tuned" / "mixed_v1_zone.json"
     out = tmp_path / "z"
+    src_gains = (_member() / "base_gains.json").read_text()
     m1 = _shifted_copy(_member(), tmp_path / "m1", 0.3)
     args = ["ensemble", "--out", str(out), str(_member()), str(m1), "--base-gains", str(zone)]
     assert main(args) == 0
@@ -137,8 +138,9 @@ def test_base_gains_replace_every_members_law(tmp_path, capsys):
     _, info = load_agent(str(out))
     assert info["base_gains"] == json.loads(zone.read_text())
     assert info["base_gains"]["gains"]["ilos_band_m"] == 0.5
+    assert (_member() / "base_gains.json").read_text() == src_gains  # the source is untouched
     _, own = load_agent(str(_member()))
-    assert "ilos_band_m" not in own["base_gains"]["gains"]  # the source is untouched
+    assert own["base_gains"] != info["base_gains"]
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"gains": {"ilos_band_m": -1.0}}))
     capsys.readouterr()
