@@ -6,6 +6,7 @@ Usage (from the repository root; under a minute on 2 cores with ``--jobs 2``):
     python agents/generalist/scripts/zone_band.py --grid --draws 64         # round 13
     python agents/generalist/scripts/zone_band.py --gate-grid --draws 64    # round 14
     python agents/generalist/scripts/zone_band.py --z-grid --draws 64       # round 15
+    python agents/generalist/scripts/zone_band.py --noise --draws 64        # after round 15
 
 The tuned law alone (``agents/tuned/mixed_v1_guards.json``) is run on the first ``--draws``
 draws of mixed_v1's ``tune`` seed range (episode seeds 0, 1) without integral LOS, with
@@ -21,7 +22,10 @@ With ``--gate-grid`` (round 14) the variants are round 12's law (m = 1, b = 0.5 
 round 13's (m = 2, b = 0.25 m), each without and with the settle gate r = 0.005, 0.01,
 0.02, 0.05 m/s (``ilos_rate_band_m_s``), and the same choice is applied.  With
 ``--z-grid`` (round 15): m = 1, 2, 4, 8 and b = 0.25, 0.5 m, each with the vertical
-integrator on and off (ilos_z = 0), and the same choice.
+integrator on and off (ilos_z = 0), and the same choice.  With ``--noise`` (a diagnosis
+after round 15, no choice): m = 1, 2, 4, 8 with b = 0.5 m and no vertical integrator, on
+the draws with sensor noise only, the largest and mean cross-track steady-state excess
+over the law without integral LOS, separately for draws without and with a current.
 """
 
 from __future__ import annotations
@@ -75,6 +79,47 @@ def variants(grid: bool | str = False) -> dict[str, dict]:
     return out
 
 
+def noise_variants() -> dict[str, dict]:
+    il = json.loads((ROOT / "agents/tuned/mixed_v1_ilos.json").read_text())["gains"]
+    out: dict[str, dict] = {"none": {}}
+    for m in Z_GRID_M:
+        out[f"m = {m:g}, b = 0.5 m, no z"] = {"ilos_y": m * il["ilos_y"], "ilos_z": 0.0,
+                                              "ilos_band_m": 0.5}  # fmt: skip
+    return out
+
+
+def run_noise_draw(seed: int) -> tuple[bool, bool, dict[str, float]]:
+    """(sensor noise on, current on, {variant: cross-track steady error})."""
+    from uuv_marl.distribution import load_distribution
+    from uuv_marl.rl.episodes import run_episodes
+    from uuv_marl.rl.tune import apply_gains
+
+    base = json.loads((ROOT / "agents/tuned/mixed_v1_guards.json").read_text())["gains"]
+    sc = load_distribution("mixed_v1").sample(seed)
+    dist = sc.disturbances
+    if not dist.noise.enabled:
+        return False, dist.current.enabled, {}
+    row = {}
+    for name, v in noise_variants().items():
+        m = run_episodes(sc, [0, 1], None, gains=apply_gains(sc, {**base, **v}))
+        row[name] = m["ss_abs_cross_track_m"]
+    return True, dist.current.enabled, row
+
+
+def noise_table(rows) -> str:
+    lines = ["| integrator | no current: largest / mean excess | with a current: largest excess |",
+             "|---|---|---|"]  # fmt: skip
+    for name in list(noise_variants())[1:]:
+        cells = []
+        for cur in (False, True):
+            ex = [r[name] - r["none"] for on, c, r in rows if on and c == cur]
+            n = len(ex)
+            cells.append(f"{1000 * max(ex):+.2f} mm / {1000 * np.mean(ex):+.2f} mm ({n} draws)"
+                         if not cur else f"{1000 * max(ex):+.2f} mm ({n} draws)")  # fmt: skip
+        lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
+    return "\n".join(lines)
+
+
 def run_draw(seed: int, grid: bool | str = False) -> dict[str, tuple[float, float, float]]:
     from uuv_marl.distribution import load_distribution
     from uuv_marl.rl.episodes import run_episodes
@@ -98,7 +143,12 @@ def main(argv=None) -> str:
     ap.add_argument("--grid", action="store_true", help="round 13's grid and choice")
     ap.add_argument("--gate-grid", action="store_true", help="round 14's grid and choice")
     ap.add_argument("--z-grid", action="store_true", help="round 15's grid and choice")
+    ap.add_argument("--noise", action="store_true", help="the noise diagnosis after round 15")
     a = ap.parse_args(argv)
+    if a.noise:
+        lo0 = SEED_RANGES["tune"][0]
+        with ProcessPoolExecutor(a.jobs) as ex:
+            return noise_table(list(ex.map(run_noise_draw, range(lo0, lo0 + a.draws))))
     grid: bool | str = "z" if a.z_grid else ("gate" if a.gate_grid else a.grid)
     lo = SEED_RANGES["tune"][0]
     seeds = range(lo, lo + a.draws)
