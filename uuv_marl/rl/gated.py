@@ -709,13 +709,11 @@ def write_ensemble(
             f"input); allowed: {list(OUTPUT_STAGE_KEYS)}"
         )
     if base_gains is not None:
-        from uuv_marl.rl.tune import apply_gains, paper_gains
+        from uuv_marl.rl.tune import gains_from_json
         from uuv_marl.scenario import load_scenario
 
         with open(base_gains) as f:
-            bg = json.load(f)
-        sc = load_scenario("paper_v0")
-        apply_gains(sc, dict(paper_gains(sc), **bg.get("gains", {})))  # checks the values
+            gains_from_json(load_scenario("paper_v0"), json.load(f))  # checks the values
     os.makedirs(out, exist_ok=True)
     names = []
     for k, m in enumerate(members):

@@ -16,41 +16,29 @@ among those the lowest (c) wins.  Prints a markdown table and the winner.
 
 from __future__ import annotations
 
-import json
-import os
 import sys
 
-from rule_r8 import MEAN_TARGET
+from rule_r8 import MEAN_TARGET, table
+from rule_r8 import scores as set_scores
 
 SETS = ("mixed_v1", "mixed_v2", "mixed_v1_turns", "mixed_v1_full")
 QUIET_M = 0.005
 WORST_SLACK = 0.001
 SS_SLACK_M = 0.001
-SEL = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "selection")
+
+
+def _excess(p: dict) -> float:
+    """A selection draw's larger steady-state excess over the base law (|y1| or |z1|)."""
+    return max(p["ss_abs_y1_m"] - p["base_ss_abs_y1_m"], p["ss_abs_z1_m"] - p["base_ss_abs_z1_m"])
 
 
 def scores(name: str) -> dict:
-    recs = {}
-    for d in SETS:
-        with open(os.path.join(SEL, f"{name}.{d}.json")) as f:
-            recs[d] = json.load(f)
-    per = [p for r in recs.values() for p in r["per_scenario"]]
-
-    def excess(p):
-        return max(
-            p["ss_abs_y1_m"] - p["base_ss_abs_y1_m"], p["ss_abs_z1_m"] - p["base_ss_abs_z1_m"]
-        )
-
+    """R8's scores over the four sets plus the quiet-draw term (c)."""
+    row = set_scores(name, sets=SETS)
+    per = [p for d in SETS for p in row["sets"][d]["per_scenario"]]
     quiet = [p for p in per if max(p["base_ss_abs_y1_m"], p["base_ss_abs_z1_m"]) < QUIET_M]
-    return {
-        "name": name,
-        "sets": {d: (r["cost_vs_base"], r["worst_cost_vs_base"]) for d, r in recs.items()},
-        "mean": (recs["mixed_v1"]["cost_vs_base"] + recs["mixed_v2"]["cost_vs_base"]) / 2,
-        "worst": max(r["worst_cost_vs_base"] for r in recs.values()),
-        "quiet": max(excess(p) for p in quiet),
-        "n_quiet": len(quiet),
-        "ss": max(excess(p) for p in per),
-    }
+    row.update(quiet=max(map(_excess, quiet)), n_quiet=len(quiet))
+    return row
 
 
 def choose(rows: list[dict]) -> tuple[str, list[dict]]:
@@ -71,17 +59,11 @@ def choose(rows: list[dict]) -> tuple[str, list[dict]]:
 def main(names: list[str]) -> str:
     rows = [scores(n) for n in names]
     win, ok = choose(rows)
-    head = " | ".join(f"{d} (worst)" for d in SETS)
-    lines = [f"| candidate | {head} | v1/v2 mean | largest worst | quiet-draw ss excess | "
-             "largest ss excess | R14 |", "|---" * (len(SETS) + 6) + "|"]  # fmt: skip
-    for r in rows:
-        cells = " | ".join(f"{m:+.4f} ({w:+.3f})" for m, w in r["sets"].values())
-        verdict = "reference" if r is rows[0] else ("yes" if r in ok else "no")
-        lines.append(f"| {r['name']} | {cells} | {r['mean']:+.4f} | {r['worst']:+.5f} | "
-                     f"{1000 * r['quiet']:+.1f} mm ({r['n_quiet']} draws) | "
-                     f"{1000 * r['ss']:.1f} mm | {verdict} |")  # fmt: skip
-    lines.append(f"\nR14 winner: {win}")
-    return "\n".join(lines)
+    quiet = (
+        "quiet-draw ss excess",
+        lambda r: f"{1000 * r['quiet']:+.1f} mm ({r['n_quiet']} draws)",
+    )
+    return table(rows, win, ok, "R14", SETS, extra=(quiet,), worst_fmt="+.5f")
 
 
 if __name__ == "__main__":

@@ -54,12 +54,16 @@ def choose(rows: list[dict]) -> tuple[str, list[dict]]:
     return win, ok
 
 
-def table(rows: list[dict], win: str, ok: list[dict], rule: str, sets=SETS) -> str:
-    """The markdown table of ``rows`` (rows[0] the reference) and the winner line."""
+def table(
+    rows: list[dict], win: str, ok: list[dict], rule: str, sets=SETS, extra=(), worst_fmt="+.3f"
+) -> str:
+    """The markdown table of ``rows`` (rows[0] the reference) and the winner line.
+    ``extra``: (header, row -> cell) columns before the steady-state column (round 14)."""
     head = " | ".join(f"{d} (worst)" for d in sets)
+    xhead = "".join(f" {h} |" for h, _ in extra)
     lines = [
-        f"| candidate | {head} | v1/v2 mean | largest worst | largest ss excess | {rule} |",
-        "|---|" + "---|" * (len(sets) + 4),
+        f"| candidate | {head} | v1/v2 mean | largest worst |{xhead} largest ss excess | {rule} |",
+        "|---|" + "---|" * (len(sets) + 4 + len(extra)),
     ]
     for r in rows:
         cell = "reference" if r is rows[0] else ("eligible" if r in ok else "no")
@@ -69,9 +73,10 @@ def table(rows: list[dict], win: str, ok: list[dict], rule: str, sets=SETS) -> s
             f"{r['sets'][d]['cost_vs_base']:+.4f} ({r['sets'][d]['worst_cost_vs_base']:+.3f})"
             for d in sets
         )
+        xcells = "".join(f" {fn(r)} |" for _, fn in extra)
         lines.append(
-            f"| {r['name']} | {cells} | {r['mean']:+.4f} | {r['worst']:+.3f}"
-            f" | {1000 * r['ss']:.1f} mm | {cell} |"
+            f"| {r['name']} | {cells} | {r['mean']:+.4f} | {r['worst']:{worst_fmt}} |{xcells}"
+            f" {1000 * r['ss']:.1f} mm | {cell} |"
         )
     lines.append(f"\n{rule} winner: {win}")
     return "\n".join(lines)

@@ -80,12 +80,9 @@ def variants(grid: bool | str = False) -> dict[str, dict]:
 
 
 def noise_variants() -> dict[str, dict]:
-    il = json.loads((ROOT / "agents/tuned/mixed_v1_ilos.json").read_text())["gains"]
-    out: dict[str, dict] = {"none": {}}
-    for m in Z_GRID_M:
-        out[f"m = {m:g}, b = 0.5 m, no z"] = {"ilos_y": m * il["ilos_y"], "ilos_z": 0.0,
-                                              "ilos_band_m": 0.5}  # fmt: skip
-    return out
+    """The law without integral LOS and the z-grid's b = 0.5 m variants without z."""
+    return {k: v for k, v in variants("z").items()
+            if k == "none" or k.endswith("b = 0.5 m, no z")}  # fmt: skip
 
 
 def run_noise_draw(seed: int) -> tuple[bool, bool, dict[str, float]]:
