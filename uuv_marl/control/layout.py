@@ -39,12 +39,18 @@ ILOS_BAND = 42
 # settle gate of the integral LOS (uuv_marl.control.paper.ilos_zone on the error rate): full
 # rate for |error rate| <= r, fading to 0 at 2r (m/s; inf = no gate)
 ILOS_RATE_BAND = 43
-NG = 44
+# integrator input filter of the integral LOS (uuv_marl.control.paper.ilos_deadband): time
+# constant T_f of the low-pass filtered errors y_f, z_f that the deadband reads (s; 0 = the
+# raw errors), deadband d (m; 0 = none: the integrators run wherever the zones let them) and
+# leak time constant T_l that empties the integrators inside the deadband (s; inf = no leak)
+ILOS_TF, ILOS_DEAD, ILOS_LEAK = 44, 45, 46
+NG = 47
 
 # ---- controller state C (B, N, NC)
 C_TAU, C_S, C_R1F, C_Q1F, C_VDF, C_IPSI, C_ITH, C_IU = range(8)
 C_IY1, C_IZ1 = 8, 9  # integral-LOS states y_int, z_int (m) of the paper law
-NC = 10
+C_YF, C_ZF = 10, 11  # the integral LOS's low-pass filtered y1, z1 (m), read by its deadband
+NC = 12
 
 # ---- diagnostics D (B, N, ND)
 D_X1, D_Y1, D_Z1, D_PSIE, D_THE, D_AY, D_AZ, D_VBARD, D_SDOT, D_R1, D_Q1 = range(11)
@@ -137,6 +143,9 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
     G[:, ILOS_Z] = 0.0
     G[:, ILOS_BAND] = np.inf  # no integrator zone
     G[:, ILOS_RATE_BAND] = np.inf  # no settle gate
+    G[:, ILOS_TF] = 0.0  # the deadband reads the raw errors
+    G[:, ILOS_DEAD] = 0.0  # no deadband
+    G[:, ILOS_LEAK] = np.inf  # no leak
     check_los_gains(G)
     return G
 

@@ -82,6 +82,21 @@ def ilos_zone(band, e):
 
 
 @njit(cache=True, inline="always")
+def ilos_deadband(dead, e_f):
+    """Deadband of the integral LOS (not in the paper; docs/controller.md, Integral LOS):
+    the factor h = 0 for |e_f| ≤ d, |e_f|/d − 1 between d and 2d, 1 beyond, on the
+    integrator's rate, with e_f the low-pass filtered error; the rest, 1 − h, is the share
+    of the leak −y_int/T_l.  Inside the deadband the integrators do not integrate but
+    empty: measurement noise, whose filtered error stays small, cannot wind them up, and
+    what they kept from an approach drains away, while a steady offset under a current,
+    larger than 2d, is integrated down to the band.  d = ``dead`` (m); d = 0 is no
+    deadband (h = 1)."""
+    if dead <= 0.0:
+        return 1.0
+    return min(1.0, max(0.0, abs(e_f) / dead - 1.0))
+
+
+@njit(cache=True, inline="always")
 def error_rates(xd, yd, zd, dx, dy, dz, sp, sdot, c1, c2, cpf, spf, ctf, stf, x1, y1, z1):
     """Cross-track and vertical error rates (ẏ1, ż1) of the error kinematics (3), corrected
     (docs/model.md, Path frame and errors (3)): ė = R_Fᵀ(ṗ − t̂ ṡ) − ω_F × e with
@@ -247,15 +262,25 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     y1dot, z1dot = error_rates(
         xd, yd, zd, pe[3], pe[4], pe[5], sp, sdot, c1, c2, cpf, spf, ctf, stf, x1, y1, z1
     )
+    # the deadband reads the filtered errors (the raw ones without a filter, T_f = 0)
+    t_f = g[L.ILOS_TF]
+    yf = c[L.C_YF] if t_f > 0.0 else y1
+    zf = c[L.C_ZF] if t_f > 0.0 else z1
+    hy = ilos_deadband(g[L.ILOS_DEAD], yf)
+    hz = ilos_deadband(g[L.ILOS_DEAD], zf)
     yi_dot = (
         ilos_rate(g[L.EPS1], y1, y_eff)
         * ilos_zone(g[L.ILOS_BAND], y1)
         * ilos_zone(g[L.ILOS_RATE_BAND], y1dot)
+        * hy
+        - (1.0 - hy) * c[L.C_IY1] / g[L.ILOS_LEAK]
     )
     zi_dot = (
         ilos_rate(g[L.EPS2], z1, z_eff)
         * ilos_zone(g[L.ILOS_BAND], z1)
         * ilos_zone(g[L.ILOS_RATE_BAND], z1dot)
+        * hz
+        - (1.0 - hz) * c[L.C_IZ1] / g[L.ILOS_LEAK]
     )
     dpsi_dot = los_yaw_rate(dAy, Ay, y1dot + s_y * yi_dot)
     dth_dot = los_pitch_rate(dAz, Az, z1dot + s_z * zi_dot)
@@ -287,5 +312,8 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
         c[L.C_IY1] += dt * yi_dot
     if s_z != 0.0:
         c[L.C_IZ1] += dt * zi_dot
+    if t_f > 0.0:
+        c[L.C_YF] = yf + dt * (y1 - yf) / t_f
+        c[L.C_ZF] = zf + dt * (z1 - zf) / t_f
     advance_target(c, diag, dt, tau_p, sdot, c1, c2, sp, e, Ay, Az, vdf, r1, q1)
     return Tx, My, Mz

@@ -98,6 +98,8 @@ SURGE_GUARD_WIDTH_MPS = 0.5
 ILOS_MAX = 10.0
 #: largest accepted integrator zone b of the integral LOS, m (uuv_marl.control.paper.ilos_zone)
 ILOS_BAND_MAX = 100.0
+#: largest accepted filter time constant of the integral LOS's deadband input, s
+ILOS_FILTER_MAX = 1000.0
 
 
 def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
@@ -111,7 +113,11 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     on the integral LOS of the lateral / vertical loop with that integral gain σ, and
     ``g["ilos_band_m"]`` limits its integrators to the zone |error| < 2b
     (:func:`uuv_marl.control.paper.ilos_zone`; default: no zone) and
-    ``g["ilos_rate_band_m_s"]`` to |error rate| < 2r (the settle gate; default: none)."""
+    ``g["ilos_rate_band_m_s"]`` to |error rate| < 2r (the settle gate; default: none).
+    ``g["ilos_deadband_m"]`` (d) stops them where the errors low-pass filtered with
+    ``g["ilos_filter_s"]`` (T_f, s; default 0: the raw errors) are below d and lets them
+    leak there with time constant ``g["ilos_leak_s"]`` (s; default: no leak)
+    (:func:`uuv_marl.control.paper.ilos_deadband`)."""
     from uuv_marl.control import layout as L
     from uuv_marl.residual import TAU_MAX
     from uuv_marl.validators import _num
@@ -142,6 +148,12 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
         G[:, L.ILOS_RATE_BAND] = _num(
             g["ilos_rate_band_m_s"], "ilos_rate_band_m_s", gt=0.0, le=ILOS_BAND_MAX
         )
+    if g.get("ilos_filter_s") is not None:
+        G[:, L.ILOS_TF] = _num(g["ilos_filter_s"], "ilos_filter_s", ge=0.0, le=ILOS_FILTER_MAX)
+    if g.get("ilos_deadband_m") is not None:
+        G[:, L.ILOS_DEAD] = _num(g["ilos_deadband_m"], "ilos_deadband_m", ge=0.0, le=ILOS_BAND_MAX)
+    if g.get("ilos_leak_s") is not None:
+        G[:, L.ILOS_LEAK] = _num(g["ilos_leak_s"], "ilos_leak_s", gt=0.0)
     G[:, L.K1] = g["k1"]
     G[:, L.K2] = g["k2"]
     G[:, L.EPS1] = g["eps1"]
