@@ -7,6 +7,7 @@ Usage (from the repository root; under a minute on 2 cores with ``--jobs 2``):
     python agents/generalist/scripts/zone_band.py --gate-grid --draws 64    # round 14
     python agents/generalist/scripts/zone_band.py --z-grid --draws 64       # round 15
     python agents/generalist/scripts/zone_band.py --noise --draws 64        # after round 15
+    python agents/generalist/scripts/zone_band.py --dead-grid --draws 64    # round 16
 
 The tuned law alone (``agents/tuned/mixed_v1_guards.json``) is run on the first ``--draws``
 draws of mixed_v1's ``tune`` seed range (episode seeds 0, 1) without integral LOS, with
@@ -26,6 +27,11 @@ integrator on and off (ilos_z = 0), and the same choice.  With ``--noise`` (a di
 after round 15, no choice): m = 1, 2, 4, 8 with b = 0.5 m and no vertical integrator, on
 the draws with sensor noise only, the largest and mean cross-track steady-state excess
 over the law without integral LOS, separately for draws without and with a current.
+With ``--dead-grid`` (round 16): round 15's law (m = 8, b = 0.5 m, no z) alone and with
+the deadband d on the errors filtered with T_f and the leak T_l (``ilos_deadband_m``,
+``ilos_filter_s``, ``ilos_leak_s``) for T_f = 5, 10 s, d = 0.02, 0.03, 0.05 m,
+T_l = 5, 20 s, round 12's law as the mean reference, and the same choice; the table adds
+the largest cross-track excess over the draws with sensor noise.
 """
 
 from __future__ import annotations
@@ -48,12 +54,27 @@ ROUND12 = "m = 1, b = 0.5 m"
 
 Z_GRID_M = (1.0, 2.0, 4.0, 8.0)
 Z_GRID_B = (0.25, 0.5)
+ROUND15 = "m = 8, b = 0.5 m, no z"
+DEAD_TF = (5.0, 10.0)
+DEAD_D = (0.02, 0.03, 0.05)
+DEAD_TL = (5.0, 20.0)
 
 
 def variants(grid: bool | str = False) -> dict[str, dict]:
     il = json.loads((ROOT / "agents/tuned/mixed_v1_ilos.json").read_text())["gains"]
     ilos = {"ilos_y": il["ilos_y"], "ilos_z": il["ilos_z"]}
     out: dict[str, dict] = {"none": {}}
+    if grid == "dead":
+        z = variants("z")
+        out[ROUND12] = z["m = 1, b = 0.5 m"]
+        out[ROUND15] = r15 = z[ROUND15]
+        for tf in DEAD_TF:
+            for d in DEAD_D:
+                for tl in DEAD_TL:
+                    out[f"round 15, T_f = {tf:g} s, d = {d:g} m, T_l = {tl:g} s"] = dict(
+                        r15, ilos_filter_s=tf, ilos_deadband_m=d, ilos_leak_s=tl
+                    )
+        return out
     if grid == "z":
         for m in Z_GRID_M:
             for b in Z_GRID_B:
@@ -128,6 +149,7 @@ def run_draw(seed: int, grid: bool | str = False) -> dict[str, tuple[float, floa
     for name, v in variants(grid).items():
         m = run_episodes(sc, [0, 1], None, gains=apply_gains(sc, {**base, **v}))
         row[name] = (m["mean_cost"], m["ss_abs_cross_track_m"], m["ss_abs_vertical_m"])
+    row["noise"] = sc.disturbances.noise.enabled
     return row
 
 
@@ -141,33 +163,44 @@ def main(argv=None) -> str:
     ap.add_argument("--gate-grid", action="store_true", help="round 14's grid and choice")
     ap.add_argument("--z-grid", action="store_true", help="round 15's grid and choice")
     ap.add_argument("--noise", action="store_true", help="the noise diagnosis after round 15")
+    ap.add_argument("--dead-grid", action="store_true", help="round 16's grid and choice")
     a = ap.parse_args(argv)
     if a.noise:
         lo0 = SEED_RANGES["tune"][0]
         with ProcessPoolExecutor(a.jobs) as ex:
             return noise_table(list(ex.map(run_noise_draw, range(lo0, lo0 + a.draws))))
-    grid: bool | str = "z" if a.z_grid else ("gate" if a.gate_grid else a.grid)
+    grid: bool | str = (
+        "dead" if a.dead_grid else "z" if a.z_grid else ("gate" if a.gate_grid else a.grid)
+    )
     lo = SEED_RANGES["tune"][0]
     seeds = range(lo, lo + a.draws)
     with ProcessPoolExecutor(a.jobs) as ex:
         rows = list(ex.map(run_draw, seeds, [grid] * len(seeds)))
-    lines = ["| integrator zone | mean cost vs law | worst draw | largest ss excess | largest ss |",
-             "|---|---|---|---|---|"]  # fmt: skip
+    noisy = grid == "dead"
+    lines = ["| integrator zone | mean cost vs law | worst draw | largest ss excess | largest ss |"
+             + (" noisy draws: largest cross-track excess |" if noisy else ""),
+             "|---|---|---|---|---|" + ("---|" if noisy else "")]  # fmt: skip
     stats = {}
     for name in list(variants(grid))[1:]:
         rel = [r[name][0] / r["none"][0] - 1.0 for r in rows]
         exc = [max(r[name][1] - r["none"][1], r[name][2] - r["none"][2]) for r in rows]
         ss = [max(r[name][1], r[name][2]) for r in rows]
         stats[name] = (float(np.mean(rel)), max(rel), max(exc))
+        cell = ""
+        if noisy:
+            ny = [r[name][1] - r["none"][1] for r in rows if r["noise"]]
+            cell = f" {1000 * max(ny):+.2f} mm ({len(ny)} draws) |"
         lines.append(f"| {name} | {np.mean(rel):+.4f} | {max(rel):+.4f} | "
-                     f"{1000 * max(exc):+.1f} mm | {max(ss):.3f} m |")  # fmt: skip
+                     f"{1000 * max(exc):+.1f} mm | {max(ss):.3f} m |" + cell)  # fmt: skip
     if grid:
         ref_mean = stats[ROUND12][0]
         ok = {k: v for k, v in stats.items() if v[1] <= 0.005 and v[0] <= ref_mean}
         best = min(v[2] for v in ok.values())
         tied = {k: v for k, v in ok.items() if v[2] <= best + 1e-4}
         win = min(tied, key=lambda k: tied[k][0])
-        rnd = {"gate": "round 14", "z": "round 15"}.get(grid, "round 13")
+        rnd = {"gate": "round 14", "z": "round 15", "dead": "round 16"}.get(grid, "round 13")
+        if grid == "dead" and stats[win][2] >= stats[ROUND15][2]:
+            win = f"none (no variant below {ROUND15}'s {1000 * stats[ROUND15][2]:+.1f} mm)"
         lines.append(f"\neligible: {', '.join(ok)}\n{rnd}'s choice: {win}")
     return "\n".join(lines)
 
