@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from uuv_marl.control import layout as L
-from uuv_marl.control.paper import ilos_rate, ilos_zone
+from uuv_marl.control.paper import ilos_deadband, ilos_rate, ilos_zone
 from uuv_marl.distribution import load_distribution
 from uuv_marl.rl.episodes import run_episodes
 from uuv_marl.rl.tune import apply_gains
@@ -27,6 +27,11 @@ CURRENT = {
 def _tuned(**extra):
     g = json.loads((ROOT / "agents/tuned/mixed_v1_guards.json").read_text())["gains"]
     return {**g, **extra}
+
+
+def _law(name):
+    """A committed tuned law's gains over mixed_v1_guards'."""
+    return _tuned(**json.loads((ROOT / f"agents/tuned/{name}.json").read_text())["gains"])
 
 
 def test_off_by_default_and_keys_switch_it_on():
@@ -119,3 +124,64 @@ def test_zone_stops_the_windup_of_a_far_off_start_and_keeps_the_current_removed(
     z = run_episodes(cur, [0], None, gains=apply_gains(cur, _tuned(ilos_y=0.5, ilos_band_m=0.5)))
     assert z["failure_rate"] == 0.0
     assert z["ss_abs_cross_track_m"] < 0.2 * p["ss_abs_cross_track_m"]
+
+
+def test_deadband_factor_defaults_and_validation():
+    dead = getattr(ilos_deadband, "py_func", ilos_deadband)
+    assert dead(0.0, 0.0) == 1.0 and dead(0.0, 1e-9) == 1.0  # no deadband
+    for e in (0.0, 0.02, -0.03):
+        assert dead(0.03, e) == 0.0
+    assert dead(0.03, 0.045) == pytest.approx(0.5) and dead(0.03, -0.045) == pytest.approx(0.5)
+    for e in (0.06, -0.06, 5.0):
+        assert dead(0.03, e) == 1.0
+    sc = load_scenario("line8_v0")
+    G = L.pack_gains(sc)
+    assert (G[:, L.ILOS_TF] == 0.0).all() and (G[:, L.ILOS_DEAD] == 0.0).all()
+    assert (G[:, L.ILOS_LEAK] == np.inf).all()
+    G = apply_gains(sc, _law("mixed_v1_zone4"))
+    assert (G[:, L.ILOS_TF] == 10.0).all() and (G[:, L.ILOS_DEAD] == 0.03).all()
+    assert (G[:, L.ILOS_LEAK] == 5.0).all()
+    for key, bad in (
+        ("ilos_filter_s", -1.0),
+        ("ilos_filter_s", 1e4),
+        ("ilos_deadband_m", -0.01),
+        ("ilos_deadband_m", float("nan")),
+        ("ilos_leak_s", 0.0),
+        ("ilos_leak_s", float("inf")),
+    ):
+        with pytest.raises(ValueError, match=key):
+            apply_gains(sc, _tuned(ilos_y=0.5, **{key: bad}))
+
+
+def test_deadband_keeps_the_sensor_noise_out_of_the_integrator():
+    """paper_noise_v0 (sensor noise, no current): round 15's fast lateral integrator adds
+    over a millimetre of noise-driven cross-track error to the law without integral action;
+    with the deadband on the 10 s filtered error (mixed_v1_zone4) the integrator stays
+    nearly still and the steady error is the law's own to a few hundredths of a mm."""
+    sc = load_scenario("paper_noise_v0")
+    ss = {
+        k: run_episodes(sc, [0, 1], None, gains=apply_gains(sc, g))["ss_abs_cross_track_m"]
+        for k, g in (
+            ("p", _tuned()),
+            ("z3", _law("mixed_v1_zone3")),
+            ("z4", _law("mixed_v1_zone4")),
+        )
+    }
+    assert ss["z3"] > ss["p"] + 1e-3
+    assert abs(ss["z4"] - ss["p"]) < 1e-4
+
+
+def test_deadband_integrates_a_current_down_to_the_band():
+    """Under the constant current the deadband's integrator takes the proportional LOS's
+    ~0.36 m offset down to the band d … 2d, where the leak and the integration balance;
+    without the leak it stops wherever it entered the deadband (below 2d)."""
+    sc = load_scenario("line8_v0").replace(**CURRENT)
+    g4 = _law("mixed_v1_zone4")
+    d = g4["ilos_deadband_m"]
+    p = run_episodes(sc, [0], None, gains=apply_gains(sc, _tuned()))
+    z = run_episodes(sc, [0], None, gains=apply_gains(sc, g4))
+    n = run_episodes(sc, [0], None, gains=apply_gains(sc, dict(g4, ilos_leak_s=1e12)))
+    assert p["ss_abs_cross_track_m"] > 0.3
+    assert d <= z["ss_abs_cross_track_m"] <= 2 * d
+    assert n["ss_abs_cross_track_m"] < z["ss_abs_cross_track_m"]
+    assert max(r["failure_rate"] for r in (p, z, n)) == 0.0
