@@ -72,7 +72,10 @@ def main(names: list[str]) -> str:
     rows = [scores(n) for n in names]
     win, ok = choose(rows)
     extra = (
-        ("noisy-draw (no current) ss excess", lambda r: f"{1000 * r['noisy']:+.2f} mm ({r['n_noisy']} draws)"),
+        (
+            "noisy-draw (no current) ss excess",
+            lambda r: f"{1000 * r['noisy']:+.2f} mm ({r['n_noisy']} draws)",
+        ),
         ("quiet-draw ss excess", lambda r: f"{1000 * r['quiet']:+.1f} mm ({r['n_quiet']} draws)"),
     )
     return table(rows, win, ok, "R16", SETS, extra=extra, worst_fmt="+.5f")
