@@ -44,13 +44,18 @@ ILOS_RATE_BAND = 43
 # raw errors), deadband d (m; 0 = none: the integrators run wherever the zones let them) and
 # leak time constant T_l that empties the integrators inside the deadband (s; inf = no leak)
 ILOS_TF, ILOS_DEAD, ILOS_LEAK = 44, 45, 46
-NG = 47
+# settle test of the integral LOS (uuv_marl.control.paper.ilos_zone on y_q − y_f): time
+# constant T_s of a second, faster low-pass filter y_q, z_q of the errors (s; 0 = no test)
+# and the band s (m): full rate for |y_q − y_f| <= s, fading to 0 at 2s
+ILOS_TS, ILOS_SETTLE = 47, 48
+NG = 49
 
 # ---- controller state C (B, N, NC)
 C_TAU, C_S, C_R1F, C_Q1F, C_VDF, C_IPSI, C_ITH, C_IU = range(8)
 C_IY1, C_IZ1 = 8, 9  # integral-LOS states y_int, z_int (m) of the paper law
 C_YF, C_ZF = 10, 11  # the integral LOS's low-pass filtered y1, z1 (m), read by its deadband
-NC = 12
+C_YQ, C_ZQ = 12, 13  # the same with the settle test's faster filter (m)
+NC = 14
 
 # ---- diagnostics D (B, N, ND)
 D_X1, D_Y1, D_Z1, D_PSIE, D_THE, D_AY, D_AZ, D_VBARD, D_SDOT, D_R1, D_Q1 = range(11)
@@ -146,6 +151,8 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
     G[:, ILOS_TF] = 0.0  # the deadband reads the raw errors
     G[:, ILOS_DEAD] = 0.0  # no deadband
     G[:, ILOS_LEAK] = np.inf  # no leak
+    G[:, ILOS_TS] = 0.0  # no settle test
+    G[:, ILOS_SETTLE] = np.inf
     check_los_gains(G)
     return G
 

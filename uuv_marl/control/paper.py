@@ -75,7 +75,9 @@ def ilos_zone(band, e):
     crosses the path once on its way in, cannot wind them up, while a steady offset under a
     current (a fraction of a metre) is inside the zone and is integrated away.  The same
     factor on the error *rate* (e = ẏ1 or ż1, b = r in m/s, ``ilos_rate_band_m_s``) is the
-    settle gate: the integrators run only while the error has stopped changing."""
+    settle gate: the integrators run only while the error has stopped changing; on the
+    difference of two low-pass filtered copies of the error (e = y_q − y_f, b = s in m,
+    ``ilos_settle_m``) it is the settle test: they run only once the error has settled."""
     if band == math.inf:
         return 1.0
     return min(1.0, max(0.0, 2.0 - abs(e) / band))
@@ -268,11 +270,18 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     zf = c[L.C_ZF] if t_f > 0.0 else z1
     hy = ilos_deadband(g[L.ILOS_DEAD], yf)
     hz = ilos_deadband(g[L.ILOS_DEAD], zf)
+    # the settle test compares a faster filtered copy with y_f (off at T_s = 0)
+    t_s = g[L.ILOS_TS]
+    yq = c[L.C_YQ]
+    zq = c[L.C_ZQ]
+    sy = ilos_zone(g[L.ILOS_SETTLE], yq - yf) if t_s > 0.0 else 1.0
+    sz = ilos_zone(g[L.ILOS_SETTLE], zq - zf) if t_s > 0.0 else 1.0
     yi_dot = (
         ilos_rate(g[L.EPS1], y1, y_eff)
         * ilos_zone(g[L.ILOS_BAND], y1)
         * ilos_zone(g[L.ILOS_RATE_BAND], y1dot)
         * hy
+        * sy
         - (1.0 - hy) * c[L.C_IY1] / g[L.ILOS_LEAK]
     )
     zi_dot = (
@@ -280,6 +289,7 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
         * ilos_zone(g[L.ILOS_BAND], z1)
         * ilos_zone(g[L.ILOS_RATE_BAND], z1dot)
         * hz
+        * sz
         - (1.0 - hz) * c[L.C_IZ1] / g[L.ILOS_LEAK]
     )
     dpsi_dot = los_yaw_rate(dAy, Ay, y1dot + s_y * yi_dot)
@@ -315,5 +325,8 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     if t_f > 0.0:
         c[L.C_YF] = yf + dt * (y1 - yf) / t_f
         c[L.C_ZF] = zf + dt * (z1 - zf) / t_f
+    if t_s > 0.0:
+        c[L.C_YQ] = yq + dt * (y1 - yq) / t_s
+        c[L.C_ZQ] = zq + dt * (z1 - zq) / t_s
     advance_target(c, diag, dt, tau_p, sdot, c1, c2, sp, e, Ay, Az, vdf, r1, q1)
     return Tx, My, Mz

@@ -117,7 +117,10 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     ``g["ilos_deadband_m"]`` (d) stops them where the errors low-pass filtered with
     ``g["ilos_filter_s"]`` (T_f, s; default 0: the raw errors) are below d and lets them
     leak there with time constant ``g["ilos_leak_s"]`` (s; default: no leak)
-    (:func:`uuv_marl.control.paper.ilos_deadband`)."""
+    (:func:`uuv_marl.control.paper.ilos_deadband`).  ``g["ilos_settle_m"]`` (s) with
+    ``g["ilos_settle_filter_s"]`` (T_s) is the settle test: the integrators run only where
+    the error filtered with T_s differs from the T_f-filtered one by less than 2s
+    (:func:`uuv_marl.control.paper.ilos_zone`; default: no test)."""
     from uuv_marl.control import layout as L
     from uuv_marl.residual import TAU_MAX
     from uuv_marl.validators import _num
@@ -154,6 +157,13 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
         G[:, L.ILOS_DEAD] = _num(g["ilos_deadband_m"], "ilos_deadband_m", ge=0.0, le=ILOS_BAND_MAX)
     if g.get("ilos_leak_s") is not None:
         G[:, L.ILOS_LEAK] = _num(g["ilos_leak_s"], "ilos_leak_s", gt=0.0)
+    if g.get("ilos_settle_m") is not None:
+        G[:, L.ILOS_SETTLE] = _num(g["ilos_settle_m"], "ilos_settle_m", gt=0.0, le=ILOS_BAND_MAX)
+        G[:, L.ILOS_TS] = _num(
+            g.get("ilos_settle_filter_s"), "ilos_settle_filter_s", gt=0.0, le=ILOS_FILTER_MAX
+        )
+    elif g.get("ilos_settle_filter_s") is not None:
+        raise ValueError("ilos_settle_filter_s: needs ilos_settle_m (the settle test's band)")
     G[:, L.K1] = g["k1"]
     G[:, L.K2] = g["k2"]
     G[:, L.EPS1] = g["eps1"]
