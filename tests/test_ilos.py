@@ -185,3 +185,32 @@ def test_deadband_integrates_a_current_down_to_the_band():
     assert d <= z["ss_abs_cross_track_m"] <= 2 * d
     assert n["ss_abs_cross_track_m"] < z["ss_abs_cross_track_m"]
     assert max(r["failure_rate"] for r in (p, z, n)) == 0.0
+
+
+def test_settle_test_off_by_default_closed_stops_the_integrators_wide_is_no_test():
+    """Round 17's settle test (the integrators run only where the T_s- and T_f-filtered
+    errors agree within the band): off by default; a band far below any filter difference
+    stops the integrators (the law without integral action, to round-off), a band far
+    above it is no test (round 16's law exactly)."""
+    sc = load_scenario("line8_v0").replace(**CURRENT)
+    G = L.pack_gains(sc)
+    assert (G[:, L.ILOS_TS] == 0.0).all() and (G[:, L.ILOS_SETTLE] == np.inf).all()
+    with pytest.raises(ValueError, match="ilos_settle_filter_s"):
+        apply_gains(sc, _tuned(ilos_y=0.5, ilos_settle_m=0.02))
+    with pytest.raises(ValueError, match="ilos_settle_filter_s"):
+        apply_gains(sc, _tuned(ilos_y=0.5, ilos_settle_filter_s=2.0))
+    with pytest.raises(ValueError, match="ilos_settle_m"):
+        apply_gains(sc, _tuned(ilos_y=0.5, ilos_settle_filter_s=2.0, ilos_settle_m=0.0))
+    g4 = _law("mixed_v1_zone4")
+
+    def ss(g):
+        m = run_episodes(sc, [0], None, gains=apply_gains(sc, g))
+        assert m["failure_rate"] == 0.0
+        return m["ss_abs_cross_track_m"]
+
+    p, z4 = ss(_tuned()), ss(g4)
+    shut = ss(dict(g4, ilos_settle_filter_s=2.0, ilos_settle_m=1e-12))
+    wide = ss(dict(g4, ilos_settle_filter_s=2.0, ilos_settle_m=100.0))
+    assert z4 < 0.2 * p
+    assert shut == pytest.approx(p, rel=1e-6)
+    assert wide == z4

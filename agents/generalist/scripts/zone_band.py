@@ -8,6 +8,7 @@ Usage (from the repository root; under a minute on 2 cores with ``--jobs 2``):
     python agents/generalist/scripts/zone_band.py --z-grid --draws 64       # round 15
     python agents/generalist/scripts/zone_band.py --noise --draws 64        # after round 15
     python agents/generalist/scripts/zone_band.py --dead-grid --draws 64    # round 16
+    python agents/generalist/scripts/zone_band.py --settle-grid --draws 64  # round 17
 
 The tuned law alone (``agents/tuned/mixed_v1_guards.json``) is run on the first ``--draws``
 draws of mixed_v1's ``tune`` seed range (episode seeds 0, 1) without integral LOS, with
@@ -31,7 +32,10 @@ With ``--dead-grid`` (round 16): round 15's law (m = 8, b = 0.5 m, no z) alone a
 the deadband d on the errors filtered with T_f and the leak T_l (``ilos_deadband_m``,
 ``ilos_filter_s``, ``ilos_leak_s``) for T_f = 5, 10 s, d = 0.02, 0.03, 0.05 m,
 T_l = 5, 20 s, round 12's law as the mean reference, and the same choice; the table adds
-the largest cross-track excess over the draws with sensor noise.
+the largest cross-track excess over the draws with sensor noise.  With ``--settle-grid``
+(round 17): round 16's law alone and with the settle test (``ilos_settle_filter_s`` T_s =
+1, 2 s, ``ilos_settle_m`` s = 0.01, 0.02, 0.05 m), the same table and choice with ties
+within 0.01 mm.
 """
 
 from __future__ import annotations
@@ -58,12 +62,26 @@ ROUND15 = "m = 8, b = 0.5 m, no z"
 DEAD_TF = (5.0, 10.0)
 DEAD_D = (0.02, 0.03, 0.05)
 DEAD_TL = (5.0, 20.0)
+ROUND16 = "round 16 (T_f = 10 s, d = 0.03 m, T_l = 5 s)"
+SETTLE_TS = (1.0, 2.0)
+SETTLE_S = (0.01, 0.02, 0.05)
 
 
 def variants(grid: bool | str = False) -> dict[str, dict]:
     il = json.loads((ROOT / "agents/tuned/mixed_v1_ilos.json").read_text())["gains"]
     ilos = {"ilos_y": il["ilos_y"], "ilos_z": il["ilos_z"]}
     out: dict[str, dict] = {"none": {}}
+    if grid == "settle":
+        out[ROUND12] = variants("z")["m = 1, b = 0.5 m"]
+        z4 = json.loads((ROOT / "agents/tuned/mixed_v1_zone4.json").read_text())["gains"]
+        r16 = {k: z4[k] for k in z4 if k.startswith("ilos_")}
+        out[ROUND16] = r16
+        for ts in SETTLE_TS:
+            for sm in SETTLE_S:
+                out[f"round 16, T_s = {ts:g} s, s = {sm:g} m"] = dict(
+                    r16, ilos_settle_filter_s=ts, ilos_settle_m=sm
+                )
+        return out
     if grid == "dead":
         z = variants("z")
         out[ROUND12] = z["m = 1, b = 0.5 m"]
@@ -164,23 +182,31 @@ def main(argv=None) -> str:
     ap.add_argument("--z-grid", action="store_true", help="round 15's grid and choice")
     ap.add_argument("--noise", action="store_true", help="the noise diagnosis after round 15")
     ap.add_argument("--dead-grid", action="store_true", help="round 16's grid and choice")
+    ap.add_argument("--settle-grid", action="store_true", help="round 17's grid and choice")
     a = ap.parse_args(argv)
     if a.noise:
         lo0 = SEED_RANGES["tune"][0]
         with ProcessPoolExecutor(a.jobs) as ex:
             return noise_table(list(ex.map(run_noise_draw, range(lo0, lo0 + a.draws))))
     grid: bool | str = (
-        "dead" if a.dead_grid else "z" if a.z_grid else ("gate" if a.gate_grid else a.grid)
+        "settle"
+        if a.settle_grid
+        else "dead"
+        if a.dead_grid
+        else "z"
+        if a.z_grid
+        else ("gate" if a.gate_grid else a.grid)
     )
     lo = SEED_RANGES["tune"][0]
     seeds = range(lo, lo + a.draws)
     with ProcessPoolExecutor(a.jobs) as ex:
         rows = list(ex.map(run_draw, seeds, [grid] * len(seeds)))
-    noisy = grid == "dead"
+    noisy = grid in ("dead", "settle")
     lines = ["| integrator zone | mean cost vs law | worst draw | largest ss excess | largest ss |"
              + (" noisy draws: largest cross-track excess |" if noisy else ""),
              "|---|---|---|---|---|" + ("---|" if noisy else "")]  # fmt: skip
     stats = {}
+    prec = 3 if grid == "settle" else 1
     for name in list(variants(grid))[1:]:
         rel = [r[name][0] / r["none"][0] - 1.0 for r in rows]
         exc = [max(r[name][1] - r["none"][1], r[name][2] - r["none"][2]) for r in rows]
@@ -189,18 +215,21 @@ def main(argv=None) -> str:
         cell = ""
         if noisy:
             ny = [r[name][1] - r["none"][1] for r in rows if r["noise"]]
-            cell = f" {1000 * max(ny):+.2f} mm ({len(ny)} draws) |"
+            cell = f" {1000 * max(ny):+.{prec + 1}f} mm ({len(ny)} draws) |"
         lines.append(f"| {name} | {np.mean(rel):+.4f} | {max(rel):+.4f} | "
-                     f"{1000 * max(exc):+.1f} mm | {max(ss):.3f} m |" + cell)  # fmt: skip
+                     f"{1000 * max(exc):+.{prec}f} mm | {max(ss):.3f} m |" + cell)  # fmt: skip
     if grid:
         ref_mean = stats[ROUND12][0]
         ok = {k: v for k, v in stats.items() if v[1] <= 0.005 and v[0] <= ref_mean}
         best = min(v[2] for v in ok.values())
-        tied = {k: v for k, v in ok.items() if v[2] <= best + 1e-4}
+        tie = 1e-5 if grid == "settle" else 1e-4
+        tied = {k: v for k, v in ok.items() if v[2] <= best + tie}
         win = min(tied, key=lambda k: tied[k][0])
-        rnd = {"gate": "round 14", "z": "round 15", "dead": "round 16"}.get(grid, "round 13")
-        if grid == "dead" and stats[win][2] >= stats[ROUND15][2]:
-            win = f"none (no variant below {ROUND15}'s {1000 * stats[ROUND15][2]:+.1f} mm)"
+        rnd = {"gate": "round 14", "z": "round 15", "dead": "round 16", "settle": "round 17"}
+        rnd = rnd.get(grid, "round 13")
+        prev = {"dead": ROUND15, "settle": ROUND16}.get(grid)
+        if prev and stats[win][2] >= stats[prev][2]:
+            win = f"none (no variant below {prev}'s {1000 * stats[prev][2]:+.3f} mm)"
         lines.append(f"\neligible: {', '.join(ok)}\n{rnd}'s choice: {win}")
     return "\n".join(lines)
 
