@@ -9,6 +9,7 @@ Usage (from the repository root; under a minute on 2 cores with ``--jobs 2``):
     python agents/generalist/scripts/zone_band.py --noise --draws 64        # after round 15
     python agents/generalist/scripts/zone_band.py --dead-grid --draws 64    # round 16
     python agents/generalist/scripts/zone_band.py --settle-grid --draws 64  # round 17
+    python agents/generalist/scripts/zone_band.py --noise-dead --draws 64   # before round 17
 
 The tuned law alone (``agents/tuned/mixed_v1_guards.json``) is run on the first ``--draws``
 draws of mixed_v1's ``tune`` seed range (episode seeds 0, 1) without integral LOS, with
@@ -35,7 +36,10 @@ T_l = 5, 20 s, round 12's law as the mean reference, and the same choice; the ta
 the largest cross-track excess over the draws with sensor noise.  With ``--settle-grid``
 (round 17): round 16's law alone and with the settle test (``ilos_settle_filter_s`` T_s =
 1, 2 s, ``ilos_settle_m`` s = 0.01, 0.02, 0.05 m), the same table and choice with ties
-within 0.01 mm.
+within 0.01 mm.  With ``--noise-dead`` (the diagnosis before round 17, no choice): on the
+draws with sensor noise and no current, 6 episode seeds, round 16's law, faster leaks,
+a wider band and two settle tests, the largest and mean excess over the law without
+integral LOS per axis, and each draw's excess with its mismatch and dropout.
 """
 
 from __future__ import annotations
@@ -156,6 +160,57 @@ def noise_table(rows) -> str:
     return "\n".join(lines)
 
 
+NOISE_DEAD = {
+    "round 16": {},
+    "T_l = 2 s": {"ilos_leak_s": 2.0},
+    "T_l = 1 s": {"ilos_leak_s": 1.0},
+    "d = 0.05 m, T_l = 2 s": {"ilos_deadband_m": 0.05, "ilos_leak_s": 2.0},
+    "T_s = 1 s, s = 0.02 m": {"ilos_settle_filter_s": 1.0, "ilos_settle_m": 0.02},
+    "T_s = 2 s, s = 0.01 m": {"ilos_settle_filter_s": 2.0, "ilos_settle_m": 0.01},
+}
+
+
+def run_noise_dead_draw(seed: int):
+    """None unless the draw has sensor noise and no current; else (seed, mismatch p,
+    dropout, {variant: (cross-track excess, vertical excess)}) over episode seeds 0-5."""
+    from uuv_marl.distribution import load_distribution
+    from uuv_marl.rl.episodes import run_episodes
+    from uuv_marl.rl.tune import apply_gains
+
+    base = json.loads((ROOT / "agents/tuned/mixed_v1_guards.json").read_text())["gains"]
+    z4 = json.loads((ROOT / "agents/tuned/mixed_v1_zone4.json").read_text())["gains"]
+    sc = load_distribution("mixed_v1").sample(seed)
+    d = sc.disturbances
+    if not d.noise.enabled or d.current.enabled:
+        return None
+    eps = list(range(6))
+    p = run_episodes(sc, eps, None, gains=apply_gains(sc, base))
+    row = {}
+    for name, v in NOISE_DEAD.items():
+        m = run_episodes(sc, eps, None, gains=apply_gains(sc, {**base, **z4, **v}))
+        row[name] = (
+            m["ss_abs_cross_track_m"] - p["ss_abs_cross_track_m"],
+            m["ss_abs_vertical_m"] - p["ss_abs_vertical_m"],
+        )
+    return seed, d.mismatch.p, d.comm.dropout, row
+
+
+def noise_dead_table(rows) -> str:
+    rows = [r for r in rows if r]
+    lines = ["| variant (on round 16's law) | cross-track: largest / mean excess | vertical: largest / mean |",
+             "|---|---|---|"]  # fmt: skip
+    for name in NOISE_DEAD:
+        ey = [r[3][name][0] for r in rows]
+        ez = [r[3][name][1] for r in rows]
+        lines.append(f"| {name} | {1000 * max(ey):+.4f} / {1000 * np.mean(ey):+.4f} mm | "
+                     f"{1000 * max(ez):+.4f} / {1000 * np.mean(ez):+.4f} mm |")  # fmt: skip
+    lines.append(f"\n{len(rows)} draws; round 16's cross-track excess per draw:")
+    for seed, mp, dr, row in rows:
+        lines.append(f"- {seed}: mismatch {mp:.2f}, dropout {dr:.2f}: "
+                     f"{1000 * row['round 16'][0]:+.4f} mm")  # fmt: skip
+    return "\n".join(lines)
+
+
 def run_draw(seed: int, grid: bool | str = False) -> dict[str, tuple[float, float, float]]:
     from uuv_marl.distribution import load_distribution
     from uuv_marl.rl.episodes import run_episodes
@@ -183,7 +238,12 @@ def main(argv=None) -> str:
     ap.add_argument("--noise", action="store_true", help="the noise diagnosis after round 15")
     ap.add_argument("--dead-grid", action="store_true", help="round 16's grid and choice")
     ap.add_argument("--settle-grid", action="store_true", help="round 17's grid and choice")
+    ap.add_argument("--noise-dead", action="store_true", help="the diagnosis before round 17")
     a = ap.parse_args(argv)
+    if a.noise_dead:
+        lo0 = SEED_RANGES["tune"][0]
+        with ProcessPoolExecutor(a.jobs) as ex:
+            return noise_dead_table(list(ex.map(run_noise_dead_draw, range(lo0, lo0 + a.draws))))
     if a.noise:
         lo0 = SEED_RANGES["tune"][0]
         with ProcessPoolExecutor(a.jobs) as ex:
