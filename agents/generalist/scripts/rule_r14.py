@@ -56,14 +56,17 @@ def choose(rows: list[dict]) -> tuple[str, list[dict]]:
     return win, ok
 
 
+#: the table's extra column for term (c) (also used by rule_r16.py)
+QUIET_COL = (
+    "quiet-draw ss excess",
+    lambda r: f"{1000 * r['quiet']:+.1f} mm ({r['n_quiet']} draws)",
+)
+
+
 def main(names: list[str]) -> str:
     rows = [scores(n) for n in names]
     win, ok = choose(rows)
-    quiet = (
-        "quiet-draw ss excess",
-        lambda r: f"{1000 * r['quiet']:+.1f} mm ({r['n_quiet']} draws)",
-    )
-    return table(rows, win, ok, "R14", SETS, extra=(quiet,), worst_fmt="+.5f")
+    return table(rows, win, ok, "R14", SETS, extra=(QUIET_COL,), worst_fmt="+.5f")
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ import sys
 from functools import cache
 
 from rule_r8 import MEAN_TARGET, table
-from rule_r14 import SETS, _excess
+from rule_r14 import QUIET_COL, SETS, _excess
 from rule_r14 import scores as r14_scores
 
 WORST_SLACK = 0.001
@@ -76,7 +76,7 @@ def main(names: list[str]) -> str:
             "noisy-draw (no current) ss excess",
             lambda r: f"{1000 * r['noisy']:+.2f} mm ({r['n_noisy']} draws)",
         ),
-        ("quiet-draw ss excess", lambda r: f"{1000 * r['quiet']:+.1f} mm ({r['n_quiet']} draws)"),
+        QUIET_COL,
     )
     return table(rows, win, ok, "R16", SETS, extra=extra, worst_fmt="+.5f")
 
