@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +15,8 @@ from uuv_marl.distribution import load_distribution  # noqa: E402
 from uuv_marl.rl.evaluate import load_tuned_gains  # noqa: E402
 from uuv_marl.rl.tune import StudyMismatchError, make_units, tune  # noqa: E402
 from uuv_marl.scenario import load_scenario  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
@@ -143,3 +146,25 @@ def test_ilos_search_surge_guard_and_enqueued_start(tmp_path, capsys):
     bad.write_text(json.dumps({"gains": {"k1": 1.0}}))
     assert main([*args, "--enqueue", str(bad), "--out", str(tmp_path / "c.json")]) == 2
     assert "gains lack" in capsys.readouterr().err
+
+
+def test_unknown_gain_key_is_refused_with_its_name(tmp_path):
+    """A misspelt key in a gains file is an error naming it, not a law run without it."""
+    from uuv_marl.rl.tune import GAIN_KEYS, apply_gains, gains_from_json
+
+    sc = load_scenario("paper_v0")
+    good = json.loads((ROOT / "agents/tuned/mixed_v1_zone4.json").read_text())
+    assert set(good["gains"]) <= set(GAIN_KEYS)
+    G = gains_from_json(sc, good)
+    assert G.shape[0] == sc.n_vehicles
+    bad = {"gains": dict(good["gains"], ilos_deadbnd_m=0.05)}
+    with pytest.raises(ValueError, match="unknown key 'ilos_deadbnd_m'.*ilos_deadband_m"):
+        gains_from_json(sc, bad)
+    with pytest.raises(ValueError, match="'k5'"):
+        apply_gains(sc, {"k1": 1.0, "k2": 1.0, "eps1": 1.0, "eps2": 1.0, "k3": 2.0,
+                         "k4": 2.0, "k5": 3.0})  # fmt: skip
+    # a bad file given to evaluate --tuned fails the same way
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(bad))
+    with pytest.raises(ValueError, match="ilos_deadbnd_m"):
+        load_tuned_gains(sc, str(f))

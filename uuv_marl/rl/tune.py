@@ -102,6 +102,16 @@ ILOS_BAND_MAX = 100.0
 ILOS_FILTER_MAX = 1000.0
 
 
+#: every key :func:`apply_gains` reads; any other key is refused (a typo would otherwise be
+#: ignored and the law run without it)
+GAIN_KEYS = GAIN_NAMES + (
+    "pitch_guard_deg", "pitch_guard_width_deg", "pitch_guard_moment",
+    "surge_guard_mps", "surge_guard_width_mps", "surge_guard_thrust",
+    "ilos_y", "ilos_z", "ilos_band_m", "ilos_rate_band_m_s", "ilos_filter_s",
+    "ilos_deadband_m", "ilos_leak_s", "ilos_settle_m", "ilos_settle_filter_s",
+)  # fmt: skip
+
+
 def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     """Packed gains G of ``scenario`` with the searched gains ``g`` substituted.
 
@@ -120,7 +130,11 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     (:func:`uuv_marl.control.paper.ilos_deadband`).  ``g["ilos_settle_m"]`` (s) with
     ``g["ilos_settle_filter_s"]`` (T_s) is the settle test: the integrators run only where
     the error filtered with T_s differs from the T_f-filtered one by less than 2s
-    (:func:`uuv_marl.control.paper.ilos_zone`; default: no test)."""
+    (:func:`uuv_marl.control.paper.ilos_zone`; default: no test).  Any key not in
+    :data:`GAIN_KEYS` raises ValueError naming it."""
+    unknown = sorted(set(g) - set(GAIN_KEYS))
+    if unknown:
+        raise ValueError(f"gains: unknown key {unknown[0]!r} (allowed: {', '.join(GAIN_KEYS)})")
     from uuv_marl.control import layout as L
     from uuv_marl.residual import TAU_MAX
     from uuv_marl.validators import _num
