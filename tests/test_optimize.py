@@ -11,7 +11,8 @@ import yaml
 pytest.importorskip("optuna")
 
 from uuv_marl.cli import main  # noqa: E402
-from uuv_marl.rl.optimize import SPACE, trial_overrides  # noqa: E402
+from uuv_marl.rl import agent_files as AF  # noqa: E402
+from uuv_marl.rl.optimize import SPACE, default_params, trial_overrides  # noqa: E402
 from uuv_marl.rl.train import load_hyperparams  # noqa: E402
 
 # tiny trials: one 2-vehicle slot, short rollouts, one selection draw of 1 episode
@@ -29,6 +30,20 @@ def test_trial_overrides_cover_the_space():
     assert ov["eval_freq"] == 500 and ov["max_wall_s"] == 0
 
 
+def test_default_params_read_the_distribution_block_and_refuse_values_outside_the_space():
+    hp = load_hyperparams(str(AF.hyperparams_file("ppo")), "mixed_v1")
+    p = default_params(hp)
+    assert p == {"learning_rate": 3e-4, "n_epochs": 5, "gamma": 0.99, "gae_lambda": 0.95,
+                 "clip_range": 0.2, "log_std_init": -1.0, "abs_error_weight": 0.5}  # fmt: skip
+    ov = trial_overrides(p, 1000)  # round trip to the block's own values
+    assert ov["learning_rate"] == "lin_0.0003" and hp["learning_rate"] == "lin_3e-4"
+    assert ov["n_epochs"] == hp["n_epochs"] and ov["gamma"] == hp["gamma"]
+    with pytest.raises(ValueError, match="gamma=0.9 lies outside"):
+        default_params(dict(hp, gamma=0.9))
+    with pytest.raises(ValueError, match="log_std_init=0.0"):  # SB3's default, not searched
+        default_params({})
+
+
 @pytest.mark.slow  # ~2-5 min: 3 trials, each with two full-length selection episodes
 def test_optimize_runs_resumes_and_writes_usable_hyperparams(tmp_path, capsys):
     out = tmp_path / "opt"
@@ -39,6 +54,11 @@ def test_optimize_runs_resumes_and_writes_usable_hyperparams(tmp_path, capsys):
     assert len(res["trials"]) == 2 and all(t["state"] == "complete" for t in res["trials"])
     scores = [t["score"] for t in res["trials"]]
     assert res["best"]["score"] == min(scores)
+    # the first trial is the block's own hyperparameters, reported beside the best
+    hp0 = load_hyperparams(str(AF.hyperparams_file("ppo")), "mixed_v1")
+    assert res["trials"][0]["params"] == default_params(hp0)
+    assert res["default"]["number"] == 0 and res["default"]["score"] == scores[0]
+    assert res["best_vs_default"] == pytest.approx(res["best"]["score"] - scores[0])
     for t in res["trials"]:  # each trial trained and was scored on its own selection runs
         cfg = json.loads((out / f"trial_{t['number']}" / "config.json").read_text())
         assert cfg["eval"]["best_cost_vs_base"] == pytest.approx(t["score"])

@@ -9,6 +9,11 @@ shipped checkpoint; selection runs twice per trial, at half and at the end).  Th
 draws come from the distribution's ``select`` seed range, so the search never sees the
 held-out suite.  Lower is better.
 
+The first trial of a new study is the distribution's own hyperparameters
+(:func:`default_params`, enqueued), so every study reports how far its best trial is from
+the configuration it would replace (``default`` and ``best_vs_default`` in the output; if
+the defaults lie outside the space, a warning says so and ``default_skipped`` holds why).
+
 Search space (:data:`SPACE`): learning rate (linear decay from the drawn value, rl-zoo's
 ``lin_<x>``), epochs, γ, GAE λ, clip range, the initial log-std of the Gaussian head and the
 training-only |y1| + |z1| penalty weight.  Sampler: TPE (seeded, ``n_startup_trials`` =
@@ -28,9 +33,10 @@ from __future__ import annotations
 import json
 import os
 import time
+import warnings
 from typing import Any
 
-__all__ = ["SPACE", "optimize", "trial_overrides"]
+__all__ = ["SPACE", "default_params", "optimize", "trial_overrides"]
 
 #: name → (kind, low, high) or ("categorical", choices)
 SPACE: dict[str, tuple] = {
@@ -56,6 +62,38 @@ def _suggest(trial) -> dict[str, Any]:
             p[name] = trial.suggest_int(name, spec[1], spec[2])
         else:
             p[name] = trial.suggest_categorical(name, list(spec[1]))
+    return p
+
+
+def default_params(hp: dict[str, Any]) -> dict[str, Any]:
+    """The searched parameters of a resolved hyperparameter block ``hp`` (what
+    :func:`trial_overrides` would turn back into ``hp``'s values).  Raises ValueError naming
+    the parameter if a value lies outside :data:`SPACE`, which Optuna could not enqueue."""
+    import inspect
+
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    sb3 = {k: v.default for k, v in inspect.signature(PPO.__init__).parameters.items()}
+    log_std0 = inspect.signature(ActorCriticPolicy.__init__).parameters["log_std_init"].default
+    lr = hp.get("learning_rate", sb3["learning_rate"])
+    if isinstance(lr, str):
+        lr = float(lr.removeprefix("lin_"))
+    p = {
+        "learning_rate": float(lr),
+        "n_epochs": int(hp.get("n_epochs", sb3["n_epochs"])),
+        "gamma": float(hp.get("gamma", sb3["gamma"])),
+        "gae_lambda": float(hp.get("gae_lambda", sb3["gae_lambda"])),
+        "clip_range": float(hp.get("clip_range", sb3["clip_range"])),
+        "log_std_init": float((hp.get("policy_kwargs") or {}).get("log_std_init", log_std0)),
+        "abs_error_weight": float(hp.get("abs_error_weight", 0.0)),
+    }
+    for name, spec in SPACE.items():
+        v = p[name]
+        ok = v in spec[1] if spec[0] == "categorical" else spec[1] <= v <= spec[2]
+        if not ok:
+            rng = list(spec[1]) if spec[0] == "categorical" else f"[{spec[1]}, {spec[2]}]"
+            raise ValueError(f"default hyperparameters: {name}={v} lies outside the space {rng}")
     return p
 
 
@@ -118,10 +156,19 @@ def optimize(
         direction="minimize",
         load_if_exists=True,
     )
+    from uuv_marl.rl import agent_files as AF
+    from uuv_marl.rl.train import load_hyperparams
+
+    resolved = load_hyperparams(str(hyperparams or AF.hyperparams_file("ppo")), distribution)
     key = {"distribution": distribution, "trial_timesteps": int(trial_timesteps), "seed": seed}
     if n_done == 0:
         for k, v in key.items():
             study.set_user_attr(k, v)
+        try:
+            study.enqueue_trial(default_params(resolved), user_attrs={"default": True})
+        except ValueError as e:  # reported, not hidden: the study runs without it
+            warnings.warn(f"optimize: the default trial is not enqueued: {e}", stacklevel=2)
+            study.set_user_attr("default_skipped", str(e))
     elif {k: study.user_attrs.get(k) for k in key} != key:
         raise ValueError(
             f"storage {storage}: study {name!r} was run with "
@@ -165,6 +212,7 @@ def optimize(
     if not done:
         raise RuntimeError("optimize: no trial produced a selection score")
     best = study.best_trial
+    dflt = next((t for t in study.trials if t.user_attrs.get("default")), None)
     block = dict(trial_overrides(best.params, trial_timesteps))
     for k in ("eval_freq", "checkpoint_freq", "max_wall_s"):
         block.pop(k)
@@ -192,16 +240,16 @@ def optimize(
             for t in study.trials
         ],
         "best": {"number": best.number, "score": best.value, "params": best.params},
+        "default": None
+        if dflt is None
+        else {"number": dflt.number, "score": dflt.value, "params": dflt.params},
+        "best_vs_default": None if dflt is None or dflt.value is None else best.value - dflt.value,
         "best_hyperparams": block,
         "wall_time_s_this_run": time.time() - t0,
         "optuna_version": optuna.__version__,
     }
     with open(os.path.join(out, "optimize.json"), "w") as f:
         json.dump(res, f, indent=1)
-    from uuv_marl.rl import agent_files as AF
-    from uuv_marl.rl.train import load_hyperparams
-
-    resolved = load_hyperparams(str(hyperparams or AF.hyperparams_file("ppo")), distribution)
     with open(os.path.join(out, "best_hyperparams.yml"), "w") as f:
         f.write(
             f"# uuv-marl train --distribution {distribution} --optimize: best of "
