@@ -92,6 +92,7 @@ def variants(kernel: bool) -> dict[str, object]:
 
 
 def run_draw(seed: int, kernel: bool):
+    """(seed, sensor noise on, {variant: (cost vs law − 1, excess y1, excess z1)})."""
     from uuv_marl.distribution import load_distribution
     from uuv_marl.rl.episodes import run_episodes
     from uuv_marl.rl.tune import apply_gains
@@ -109,24 +110,26 @@ def run_draw(seed: int, kernel: bool):
             m["ss_abs_cross_track_m"] - p["ss_abs_cross_track_m"],
             m["ss_abs_vertical_m"] - p["ss_abs_vertical_m"],
         )
-    return sc.disturbances.noise.enabled, row
+    return seed, sc.disturbances.noise.enabled, row
 
 
 def grid_table(rows, kernel: bool) -> str:
     lines = [
-        "| variant | mean cost vs law | worst draw | largest excess y1 | largest excess z1 "
+        "| variant | mean cost vs law | worst draw | largest excess y1 (draw) | largest excess z1 (draw) "
         "| draws > 0 | noisy draws: mean excess y1 / z1 |",
         "|---|---|---|---|---|---|---|",
     ]
     for name in variants(kernel):
-        c = np.array([r[name][0] for _, r in rows])
-        ey = np.array([r[name][1] for _, r in rows])
-        ez = np.array([r[name][2] for _, r in rows])
-        noisy = np.array([n for n, _ in rows])
+        seeds = [s for s, _, _ in rows]
+        c = np.array([r[name][0] for _, _, r in rows])
+        ey = np.array([r[name][1] for _, _, r in rows])
+        ez = np.array([r[name][2] for _, _, r in rows])
+        noisy = np.array([n for _, n, _ in rows])
         pos = int(np.sum(np.maximum(ey, ez) > 1e-6))
         lines.append(
-            f"| {name} | {c.mean():+.4f} | {c.max():+.4f} | {1e3 * ey.max():+.3f} mm "
-            f"| {1e3 * ez.max():+.3f} mm | {pos} of {len(rows)} "
+            f"| {name} | {c.mean():+.4f} | {c.max():+.4f} "
+            f"| {1e3 * ey.max():+.3f} mm ({seeds[int(ey.argmax())]}) "
+            f"| {1e3 * ez.max():+.3f} mm ({seeds[int(ez.argmax())]}) | {pos} of {len(rows)} "
             f"| {1e3 * ey[noisy].mean():+.2f} / {1e3 * ez[noisy].mean():+.2f} mm |"
         )
     return "\n".join(lines)
