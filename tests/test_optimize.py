@@ -59,6 +59,7 @@ def test_optimize_runs_resumes_and_writes_usable_hyperparams(tmp_path, capsys):
     assert res["trials"][0]["params"] == default_params(hp0)
     assert res["default"]["number"] == 0 and res["default"]["score"] == scores[0]
     assert res["best_vs_default"] == pytest.approx(res["best"]["score"] - scores[0])
+    assert res["default_skipped"] is None
     for t in res["trials"]:  # each trial trained and was scored on its own selection runs
         cfg = json.loads((out / f"trial_{t['number']}" / "config.json").read_text())
         assert cfg["eval"]["best_cost_vs_base"] == pytest.approx(t["score"])

@@ -74,11 +74,12 @@ def default_params(hp: dict[str, Any]) -> dict[str, Any]:
     from stable_baselines3 import PPO
     from stable_baselines3.common.policies import ActorCriticPolicy
 
+    from uuv_marl.rl.train import _parse_schedule
+
     sb3 = {k: v.default for k, v in inspect.signature(PPO.__init__).parameters.items()}
     log_std0 = inspect.signature(ActorCriticPolicy.__init__).parameters["log_std_init"].default
-    lr = hp.get("learning_rate", sb3["learning_rate"])
-    if isinstance(lr, str):
-        lr = float(lr.removeprefix("lin_"))
+    lr = _parse_schedule(hp.get("learning_rate", sb3["learning_rate"]))
+    lr = getattr(lr, "initial", lr)  # a lin_<x> schedule starts at x
     p = {
         "learning_rate": float(lr),
         "n_epochs": int(hp.get("n_epochs", sb3["n_epochs"])),
@@ -244,6 +245,7 @@ def optimize(
         if dflt is None
         else {"number": dflt.number, "score": dflt.value, "params": dflt.params},
         "best_vs_default": None if dflt is None or dflt.value is None else best.value - dflt.value,
+        "default_skipped": study.user_attrs.get("default_skipped"),
         "best_hyperparams": block,
         "wall_time_s_this_run": time.time() - t0,
         "optuna_version": optuna.__version__,
