@@ -80,7 +80,8 @@ def run_episodes(
     analytic law, with ``gains`` if given).  ``policy.reset(B·N)`` is called first if the
     policy has a ``reset`` attribute.  With ``traces`` the result also holds
     ``trace_t``, ``trace_cross_track`` and ``trace_vertical`` (mean |y1|, |z1| over live
-    episodes and vehicles at each step).
+    episodes and vehicles at each step) and ``trace_gamma`` (the mean path parameter γ
+    over the same: how far along its path the formation is).
     """
     from uuv_marl.envs.batch import BatchEnv
 
@@ -175,6 +176,8 @@ def run_episodes(
         tr_z = np.full(T, np.nan)
         tr_y[:t_end] = (np.abs(Y) * lf[:, :, None]).sum(axis=(1, 2)) / n_live
         tr_z[:t_end] = (np.abs(Z) * lf[:, :, None]).sum(axis=(1, 2)) / n_live
+        tr_g = np.full(T, np.nan)
+        tr_g[:t_end] = (G * lf[:, :, None]).sum(axis=(1, 2)) / n_live
     out: dict[str, Any] = {
         "mean_cost": float(cost.mean()),
         "std_cost": float(cost.std()),
@@ -199,6 +202,7 @@ def run_episodes(
         out["trace_t"] = (np.arange(1, T + 1) * env.scenario.dt).tolist()
         out["trace_cross_track"] = tr_y.tolist()
         out["trace_vertical"] = tr_z.tolist()
+        out["trace_gamma"] = tr_g.tolist()
     return out
 
 

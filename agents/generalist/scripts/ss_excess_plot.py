@@ -36,10 +36,18 @@ def excess_mm(report: dict) -> dict[str, float]:
 
 
 def plot(out: str, reports: dict[str, dict]) -> str:
+    return plot_excess(out, {k: excess_mm(v) for k, v in reports.items()})
+
+
+def plot_excess(
+    out: str,
+    ex: dict[str, dict[str, float]],
+    title: str = "heldout_v2, disturbed scenarios: residual ss_abs - tuned ss_abs (larger axis)",
+) -> str:
+    """Bars of ``ex`` = {label: {scenario: excess mm}}, ordered by the first label's."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    ex = {k: excess_mm(v) for k, v in reports.items()}
     first = next(iter(ex.values()))
     names = sorted(first, key=first.get)
     fig = Figure(figsize=(9.0, 0.28 * len(names) + 1.6))
@@ -53,8 +61,8 @@ def plot(out: str, reports: dict[str, dict]) -> str:
     ax.axvline(0.0, color="k", lw=0.8)
     ax.set_yticks(y, names, fontsize=7)
     ax.set_xlabel("steady-state excess over the tuned law, mm (symlog; target <= 0)")
-    ax.set_title("heldout_v2, disturbed scenarios: residual ss_abs - tuned ss_abs (larger axis)")
-    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     return out

@@ -1,0 +1,62 @@
+"""The formation's path-parameter trace and the phase-shift diagnosis of the generalist
+agent (``agents/generalist/scripts/phase_shift.py``)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uuv_marl.envs.batch import BatchEnv
+from uuv_marl.rl.episodes import STEP_SALT, run_episodes
+from uuv_marl.rl.tune import gains_from_json
+from uuv_marl.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _script():
+    path = ROOT / "agents/generalist/scripts/phase_shift.py"
+    spec = importlib.util.spec_from_file_location("phase_shift", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_trace_gamma_is_the_mean_path_parameter_of_each_step():
+    sc = load_scenario("paper_disturbed_v0").replace(**{"sim.duration": 3.0})
+    seeds = [1000, 1001]
+    m = run_episodes(sc, seeds, None, traces=True)
+    env = BatchEnv(sc, batch_size=2, mode="reference")
+    for b, s in enumerate(seeds):
+        env.reset(np.random.default_rng(s), envs=[b])
+    rng = np.random.default_rng([*seeds, STEP_SALT])
+    want = []
+    for _ in range(env.n_steps):
+        env.step(rng, None)
+        want.append(env.sim.gamma.mean())
+    assert len(m["trace_gamma"]) == env.n_steps
+    np.testing.assert_allclose(m["trace_gamma"], want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.jit_only  # ~8 runs of 65 s: too slow uncompiled; pure episode logic
+def test_a_surge_pulse_moves_the_law_along_the_path_and_match_lead_finds_its_length():
+    """The tuned law with its guards on paper_v0 (65 s): a forward pulse puts the formation
+    ahead, a braking one behind, and match_lead recovers a 3 s pulse from its lead."""
+    ps = _script()
+    sc, seeds = load_scenario("paper_v0").replace(**{"sim.duration": 65.0}), [1000]
+    g = gains_from_json(sc, json.loads((ROOT / "agents/tuned/mixed_v1_guards.json").read_text()))
+    ref = run_episodes(sc, seeds, None, gains=g, traces=True)
+    zero = run_episodes(sc, seeds, ps.SurgePulse(1.0, 0.0, sc.dt), gains=g, traces=True)
+    assert ps._lead_at(zero, ref) == 0.0  # a pulse of length 0 is the law itself
+    assert zero["trace_cross_track"] == ref["trace_cross_track"]
+    ahead = run_episodes(sc, seeds, ps.SurgePulse(1.0, 3.0, sc.dt), gains=g, traces=True)
+    back = run_episodes(sc, seeds, ps.SurgePulse(-1.0, 3.0, sc.dt), gains=g, traces=True)
+    lead, lag = ps._lead_at(ahead, ref), ps._lead_at(back, ref)
+    assert lead > 0.3 and lag < -0.3
+    d, reached, run, matched = ps.match_lead(sc, seeds, g, ref, lead)
+    assert matched and abs(reached - lead) <= ps.LEAD_RTOL * abs(lead)
+    assert abs(d - 3.0) < 0.5 and run["failure_rate"] == 0.0
