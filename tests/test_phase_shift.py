@@ -60,3 +60,25 @@ def test_a_surge_pulse_moves_the_law_along_the_path_and_match_lead_finds_its_len
     d, reached, run, matched = ps.match_lead(sc, seeds, g, ref, lead)
     assert matched and abs(reached - lead) <= ps.LEAD_RTOL * abs(lead)
     assert abs(d - 3.0) < 0.5 and run["failure_rate"] == 0.0
+
+
+@pytest.mark.jit_only  # 2 × 20 episodes of 120 s
+def test_the_same_law_ahead_along_the_path_has_a_steady_state_excess_on_mixed_v0_s900006():
+    """The suite's steady-state excess compares fixed time windows: the tuned law itself,
+    2.3 m ahead along its paths (a 20 s surge pulse, nothing else changed), is worse than
+    itself in the window t >= 60 s on the draw of the shipped agent's largest excess, by
+    about what the agent has there (+0.035 mm), and better when it is behind
+    (agents/generalist/README.md, "Round 19")."""
+    from uuv_marl.distribution import load_distribution
+
+    ps = _script()
+    sc, seeds = load_distribution("mixed_v0").sample(900006), list(range(1000, 1020))
+    g = gains_from_json(sc, json.loads((ROOT / "agents/tuned/mixed_v1_guards.json").read_text()))
+    ref = run_episodes(sc, seeds, None, gains=g, traces=True)
+    ahead = run_episodes(sc, seeds, ps.SurgePulse(1.0, 20.0, sc.dt), gains=g, traces=True)
+    behind = run_episodes(sc, seeds, ps.SurgePulse(-1.0, 20.0, sc.dt), gains=g, traces=True)
+    assert 2.0 < ps._lead_at(ahead, ref) < 2.6 and -2.6 < ps._lead_at(behind, ref) < -2.0
+    ex_ahead = ahead["ss_abs_cross_track_m"] - ref["ss_abs_cross_track_m"]
+    ex_behind = behind["ss_abs_cross_track_m"] - ref["ss_abs_cross_track_m"]
+    assert 2e-5 < ex_ahead < 5e-5  # measured +3.3e-5 m (lead +2.31 m)
+    assert ex_behind < -1e-5  # measured -2.1e-5 m (lead -2.36 m)
