@@ -1,0 +1,214 @@
+"""Distil the generalist ensemble into one policy (agents/generalist/README.md, "Round 19b").
+
+Usage (from the repository root; ~15 min on 2 cores):
+
+    python agents/generalist/scripts/distill.py --out runs/D19 [--teacher agents/generalist]
+        [--draws 200] [--stride 5] [--epochs 40] [--no-dagger]
+
+The student is a copy of the teacher's member 0 (its PPO network and observation
+normaliser); its deterministic action is trained to equal the ensemble's mean clipped
+action ā on the 32 gate features (the gate, envelope and holds act after it, unchanged).
+
+1. **Behaviour cloning**: the ensemble drives ``--draws`` training draws of ``mixed_v1``
+   from 90 000 (episode seeds 0, 1); every ``--stride``-th step of every vehicle is a
+   sample (features, ā, weight w = g·h + 0.02, h = ρ hold × settle hold).
+2. **DAgger** (one round): the student drives the next ``--draws`` draws, the ensemble
+   labels the states it visits, the samples are added and the fit repeated from the
+   cloned weights.
+
+Writes ``OUT/`` as a gated residual agent directory (``best_model.zip``, the normaliser,
+``config.json``, ``base_gains.json``; ``uuv-marl evaluate --agent OUT`` loads it) and
+``OUT/distill.json`` (data sizes, the weighted fit error on a held-out 5 %, wall times).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import time
+
+import numpy as np
+
+DIST = "mixed_v1"
+DRAW0 = 90_000  # inside the training range 0-99 999 (agents/generalist/README.md)
+EPISODE_SEEDS = (0, 1)
+W_FLOOR = 0.02
+
+
+class _Recorder:
+    """Wraps the acting policy's ``_action``: stores (features, teacher's ā, weight) of
+    every ``stride``-th call."""
+
+    def __init__(self, actor, teacher, stride: int):
+        from uuv_marl.rl import gated as G
+
+        self.G, self.actor, self.teacher, self.stride = G, actor, teacher, stride
+        self.k = 0
+        self.X, self.Y, self.W = [], [], []
+        self._act = actor._action
+        actor._action = self
+
+    def __call__(self, feat: np.ndarray) -> np.ndarray:
+        a = self._act(feat)
+        if self.k % self.stride == 0:
+            label = a if self.actor is self.teacher else self.teacher._action(feat)
+            # the ρ hold reads obs[:, 0:7], which the features keep at the same indices
+            h = self.G.hold_factor(feat, self.actor.cfg) * self.actor.state.settle
+            w = feat[:, -1] * h + W_FLOOR
+            ok = np.isfinite(feat).all(axis=1) & np.isfinite(label).all(axis=1)
+            self.X.append(feat[ok].astype(np.float32))
+            self.Y.append(np.asarray(label, dtype=np.float32)[ok])
+            self.W.append(w[ok].astype(np.float32))
+        self.k += 1
+        return a
+
+    def restore(self) -> None:
+        self.actor._action = self._act
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return np.concatenate(self.X), np.concatenate(self.Y), np.concatenate(self.W)
+
+
+def collect(actor, teacher, gains_data: dict, draws: range, stride: int, progress: bool = True):
+    """Roll ``actor`` out on the draws; returns (features, ā labels, weights)."""
+    from tqdm.auto import tqdm
+
+    from uuv_marl.distribution import load_distribution
+    from uuv_marl.rl.episodes import run_episodes
+    from uuv_marl.rl.tune import gains_from_json
+
+    dist = load_distribution(DIST)
+    rec = _Recorder(actor, teacher, stride)
+    try:
+        for s in tqdm(draws, desc="rollouts", unit="draw", disable=not progress):
+            sc = dist.sample(s)
+            rec.k = 0
+            run_episodes(sc, list(EPISODE_SEEDS), actor, gains=gains_from_json(sc, gains_data))
+    finally:
+        rec.restore()
+    return rec.arrays()
+
+
+def fit(student, vn, X, Y, W, epochs: int, seed: int = 0) -> dict:
+    """Weighted MSE of the student's deterministic action against Y (features X, raw;
+    normalised with ``vn``); 5 % held out.  Returns the fit report."""
+    import torch as th
+
+    pol = student.policy
+    Xn = vn.normalize_obs(X).astype(np.float32)
+    rng = np.random.default_rng(seed)
+    idx = rng.permutation(len(X))
+    n_val = max(1, len(X) // 20)
+    val, tr = idx[:n_val], idx[n_val:]
+    params = list(pol.mlp_extractor.policy_net.parameters()) + list(pol.action_net.parameters())
+    opt = th.optim.Adam(params, lr=1e-3)
+    batch = 8192
+    steps = epochs * max(1, len(tr) // batch)
+    sched = th.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=steps)
+    Xt, Yt, Wt = (th.as_tensor(a) for a in (Xn, Y, W))
+    th.manual_seed(seed)
+
+    def forward(x):
+        f = pol.extract_features(x, pol.pi_features_extractor)
+        return pol.action_net(pol.mlp_extractor.forward_actor(f))
+
+    def loss_on(ix):
+        with th.no_grad():
+            err = (forward(Xt[ix]) - Yt[ix]).square().sum(dim=1)
+            return float((err * Wt[ix]).sum() / Wt[ix].sum())
+
+    before = loss_on(th.as_tensor(val))
+    pol.set_training_mode(True)
+    for _ in range(epochs):
+        perm = th.as_tensor(rng.permutation(tr))
+        for j in range(0, len(perm) - batch + 1, batch):
+            ix = perm[j : j + batch]
+            err = (forward(Xt[ix]) - Yt[ix]).square().sum(dim=1)
+            loss = (err * Wt[ix]).sum() / Wt[ix].sum()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+    pol.set_training_mode(False)
+    after = loss_on(th.as_tensor(val))
+    # the same measure for the teacher's labels' own scale: E_w |ā|²
+    scale = float((Y[val] ** 2).sum(axis=1) @ W[val] / W[val].sum())
+    return {"samples": int(len(X)), "val_samples": int(n_val), "val_wmse_before": before,
+            "val_wmse_after": after, "val_w_mean_sq_label": scale, "epochs": epochs}  # fmt: skip
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--out", required=True, help="output agent directory")
+    p.add_argument("--teacher", default="agents/generalist", help="ensemble agent directory")
+    p.add_argument("--draws", type=int, default=200, help="draws per round (default 200)")
+    p.add_argument("--stride", type=int, default=5, help="sample every n-th step (default 5)")
+    p.add_argument("--epochs", type=int, default=40, help="fit epochs per round (default 40)")
+    p.add_argument("--no-dagger", action="store_true", help="behaviour cloning only")
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    for name in ("draws", "stride", "epochs"):
+        if getattr(a, name) < 1:
+            p.error(f"--{name} must be >= 1, got {getattr(a, name)}")
+
+    import torch as th
+    from stable_baselines3 import PPO
+
+    from uuv_marl.rl import agent_files as AF
+    from uuv_marl.rl.evaluate import load_agent
+    from uuv_marl.rl.gated import GatedPolicy
+
+    th.set_num_threads(int(os.environ.get("UUV_TORCH_THREADS", "2")))
+    t0 = time.time()
+    teacher, info = load_agent(a.teacher)
+    if info.get("kind") != "ensemble":
+        p.error(f"--teacher {a.teacher}: not an ensemble agent")
+    m0 = os.path.join(a.teacher, info["members"][0])
+    student_model = PPO.load(AF.model_zip(m0), device="cpu")
+    vn = teacher.members[0].vn
+    student = GatedPolicy(student_model, vn, teacher.cfg)
+    gains = info["base_gains"]
+    report: dict = {"teacher": a.teacher, "student_init": m0, "distribution": DIST,
+                    "episode_seeds": list(EPISODE_SEEDS), "stride": a.stride, "rounds": []}  # fmt: skip
+    r1 = range(DRAW0, DRAW0 + a.draws)
+    X, Y, W = collect(teacher, teacher, gains, r1, a.stride, not a.no_progress)
+    t1 = time.time()
+    rep = fit(student_model, vn, X, Y, W, a.epochs)
+    report["rounds"].append({"kind": "behaviour cloning", "draws": [r1.start, r1.stop - 1],
+                             "collect_s": t1 - t0, "fit_s": time.time() - t1, **rep})  # fmt: skip
+    print(json.dumps(report["rounds"][-1]), flush=True)
+    if not a.no_dagger:
+        t2 = time.time()
+        r2 = range(r1.stop, r1.stop + a.draws)
+        X2, Y2, W2 = collect(student, teacher, gains, r2, a.stride, not a.no_progress)
+        X, Y, W = np.concatenate([X, X2]), np.concatenate([Y, Y2]), np.concatenate([W, W2])
+        t3 = time.time()
+        rep = fit(student_model, vn, X, Y, W, a.epochs, seed=1)
+        report["rounds"].append({"kind": "DAgger", "draws": [r2.start, r2.stop - 1],
+                                 "collect_s": t3 - t2, "fit_s": time.time() - t3, **rep})  # fmt: skip
+        print(json.dumps(report["rounds"][-1]), flush=True)
+    os.makedirs(a.out, exist_ok=True)
+    student_model.save(os.path.join(a.out, "best_model.zip"))
+    shutil.copy(os.path.join(m0, "best_model_vecnormalize.pkl"), a.out)
+    with open(os.path.join(m0, AF.CONFIG)) as f:
+        cfg = json.load(f)
+    cfg["agent"] = teacher.cfg.to_dict()
+    cfg["base_gains"] = "base_gains.json"
+    with open(os.path.join(a.out, "base_gains.json"), "w") as f:
+        json.dump(gains, f, indent=1)
+    cfg["distilled"] = {"from": a.teacher, "script": "agents/generalist/scripts/distill.py",
+                        "command": " ".join(sys.argv)}  # fmt: skip
+    with open(os.path.join(a.out, AF.CONFIG), "w") as f:
+        json.dump(cfg, f, indent=1)
+    report["wall_time_s"] = time.time() - t0
+    with open(os.path.join(a.out, "distill.json"), "w") as f:
+        json.dump(report, f, indent=1)
+    print(f"wrote {a.out} ({report['wall_time_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
