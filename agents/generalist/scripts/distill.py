@@ -9,8 +9,8 @@ The student is a copy of the teacher's member 0 (its PPO network and observation
 normaliser); its deterministic action is trained to equal the ensemble's mean clipped
 action ā on the 32 gate features (the gate, envelope and holds act after it, unchanged).
 
-1. **Behaviour cloning**: the ensemble drives ``--draws`` training draws of ``mixed_v1``
-   from 90 000 (episode seeds 0, 1); every ``--stride``-th step of every vehicle is a
+1. **Behaviour cloning**: the ensemble drives ``--draws`` training draws from 90 000
+   (episode seeds 0, 1), split evenly over ``--distributions`` (default ``mixed_v1``); every ``--stride``-th step of every vehicle is a
    sample (features, ā, weight w = g·h + 0.02, h = ρ hold × settle hold).
 2. **DAgger** (one round): the student drives the next ``--draws`` draws, the ensemble
    labels the states it visits, the samples are added and the fit repeated from the
@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-DIST = "mixed_v1"
+DIST = "mixed_v1"  # the default data distribution (D19)
 DRAW0 = 90_000  # inside the training range 0-99 999 (agents/generalist/README.md)
 EPISODE_SEEDS = (0, 1)
 W_FLOOR = 0.02
@@ -72,19 +72,21 @@ class _Recorder:
         return np.concatenate(self.X), np.concatenate(self.Y), np.concatenate(self.W)
 
 
-def collect(actor, teacher, gains_data: dict, draws: range, stride: int, progress: bool = True):
-    """Roll ``actor`` out on the draws; returns (features, ā labels, weights)."""
+def collect(actor, teacher, gains_data: dict, draws: list[tuple[str, int]], stride: int,
+            progress: bool = True):  # fmt: skip
+    """Roll ``actor`` out on the (distribution, seed) draws; returns (features, ā labels,
+    weights)."""
     from tqdm.auto import tqdm
 
     from uuv_marl.distribution import load_distribution
     from uuv_marl.rl.episodes import run_episodes
     from uuv_marl.rl.tune import gains_from_json
 
-    dist = load_distribution(DIST)
+    dists = {name: load_distribution(name) for name in {d for d, _ in draws}}
     rec = _Recorder(actor, teacher, stride)
     try:
-        for s in tqdm(draws, desc="rollouts", unit="draw", disable=not progress):
-            sc = dist.sample(s)
+        for name, s in tqdm(draws, desc="rollouts", unit="draw", disable=not progress):
+            sc = dists[name].sample(s)
             rec.k = 0
             run_episodes(sc, list(EPISODE_SEEDS), actor, gains=gains_from_json(sc, gains_data))
     finally:
@@ -145,6 +147,9 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True, help="output agent directory")
     p.add_argument("--teacher", default="agents/generalist", help="ensemble agent directory")
     p.add_argument("--draws", type=int, default=200, help="draws per round (default 200)")
+    p.add_argument("--distributions", default=DIST,
+                   help="comma-separated data distributions, the draws split evenly "
+                   f"(default {DIST})")  # fmt: skip
     p.add_argument("--stride", type=int, default=5, help="sample every n-th step (default 5)")
     p.add_argument("--epochs", type=int, default=40, help="fit epochs per round (default 40)")
     p.add_argument("--no-dagger", action="store_true", help="behaviour cloning only")
@@ -171,10 +176,19 @@ def main(argv=None) -> int:
     vn = teacher.members[0].vn
     student = GatedPolicy(student_model, vn, teacher.cfg)
     gains = info["base_gains"]
-    report: dict = {"teacher": a.teacher, "student_init": m0, "distribution": DIST,
+    dists = a.distributions.split(",")
+    per = a.draws // len(dists)
+    if per < 1:
+        p.error(f"--draws {a.draws} is fewer than the {len(dists)} distributions")
+
+    def draws(k: int) -> list[tuple[str, int]]:  # round k's draws: per distribution in turn
+        s0 = DRAW0 + k * per
+        return [(d, s) for s in range(s0, s0 + per) for d in dists]
+
+    report: dict = {"teacher": a.teacher, "student_init": m0, "distributions": dists,
                     "episode_seeds": list(EPISODE_SEEDS), "stride": a.stride, "rounds": []}  # fmt: skip
-    r1 = range(DRAW0, DRAW0 + a.draws)
-    X, Y, W = collect(teacher, teacher, gains, r1, a.stride, not a.no_progress)
+    r1 = range(DRAW0, DRAW0 + per)
+    X, Y, W = collect(teacher, teacher, gains, draws(0), a.stride, not a.no_progress)
     t1 = time.time()
     rep = fit(student_model, vn, X, Y, W, a.epochs)
     report["rounds"].append({"kind": "behaviour cloning", "draws": [r1.start, r1.stop - 1],
@@ -182,8 +196,8 @@ def main(argv=None) -> int:
     print(json.dumps(report["rounds"][-1]), flush=True)
     if not a.no_dagger:
         t2 = time.time()
-        r2 = range(r1.stop, r1.stop + a.draws)
-        X2, Y2, W2 = collect(student, teacher, gains, r2, a.stride, not a.no_progress)
+        r2 = range(r1.stop, r1.stop + per)
+        X2, Y2, W2 = collect(student, teacher, gains, draws(1), a.stride, not a.no_progress)
         X, Y, W = np.concatenate([X, X2]), np.concatenate([Y, Y2]), np.concatenate([W, W2])
         t3 = time.time()
         rep = fit(student_model, vn, X, Y, W, a.epochs, seed=1)
