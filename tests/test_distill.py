@@ -1,0 +1,70 @@
+"""The distillation script of the generalist (``agents/generalist/scripts/distill.py``,
+agents/generalist/README.md "Round 19b"): its recorder and its fit."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+AGENT = ROOT / "agents" / "generalist"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("distill", AGENT / "scripts/distill.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def teacher():
+    from uuv_marl.rl.evaluate import load_agent
+
+    return load_agent(str(AGENT))
+
+
+@pytest.mark.jit_only  # six networks over 400 steps
+def test_recorder_stores_the_ensembles_mean_action_and_the_applied_share(teacher):
+    from uuv_marl.rl import gated as G
+    from uuv_marl.rl.episodes import run_episodes
+    from uuv_marl.rl.tune import gains_from_json
+    from uuv_marl.scenario import load_scenario
+
+    ds = _script()
+    pol, info = teacher
+    sc = load_scenario("paper_disturbed_v0").replace(**{"sim.duration": 20.0})
+    rec = ds._Recorder(pol, pol, stride=7)
+    run_episodes(sc, [1000], pol, gains=gains_from_json(sc, info["base_gains"]))
+    rec.restore()
+    assert pol._action == rec._act  # the policy is back as it was
+    X, Y, W = rec.arrays()
+    assert len(X) == int(np.ceil(400 / 7)) * sc.n_vehicles
+    np.testing.assert_allclose(Y, pol._action(X), rtol=0, atol=1e-6)  # batch-size rounding
+    assert np.all(np.abs(Y) <= 1.0)
+    # the weight: gate (last feature) × ρ hold, plus the floor; the start is far from
+    # the path, so some samples carry the full weight
+    h = G.hold_factor(X, pol.cfg)
+    assert np.all(W >= ds.W_FLOOR - 1e-7) and np.all(W <= X[:, -1] * h + ds.W_FLOOR + 1e-6)
+    assert W.max() > 0.5
+
+
+def test_fit_moves_member0_towards_the_labels(teacher):
+    from stable_baselines3 import PPO
+
+    from uuv_marl.rl import agent_files as AF
+
+    ds = _script()
+    pol, info = teacher
+    m0 = AGENT / info["members"][0]
+    model = PPO.load(AF.model_zip(str(m0)), device="cpu")
+    rng = np.random.default_rng(0)
+    X = rng.normal(0.0, 0.3, (40_000, 32)).astype(np.float32)
+    Y = pol._action(X).astype(np.float32)
+    W = rng.uniform(0.02, 1.0, len(X)).astype(np.float32)
+    rep = ds.fit(model, pol.members[0].vn, X, Y, W, epochs=30)
+    assert rep["samples"] == 40_000 and rep["val_samples"] == 2000
+    assert rep["val_wmse_after"] < 0.5 * rep["val_wmse_before"]
