@@ -70,6 +70,19 @@ def cpu_vendor() -> str | None:
     return cpuinfo_field("vendor_id")
 
 
+def load_script(path):
+    """Import a repository script (not a package module, e.g. under agents/*/scripts/) by
+    its file path."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(path)
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def pytest_collection_modifyitems(config, items):
     """``@pytest.mark.jit_only`` tests are skipped when numba's JIT is disabled.
 

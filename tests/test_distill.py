@@ -3,7 +3,6 @@ agents/generalist/README.md "Round 19b"): its recorder and its fit."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -14,10 +13,9 @@ AGENT = ROOT / "agents" / "generalist"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("distill", AGENT / "scripts/distill.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    from conftest import load_script
+
+    return load_script(AGENT / "scripts/distill.py")
 
 
 @pytest.fixture(scope="module")

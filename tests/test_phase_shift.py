@@ -3,7 +3,6 @@ agent (``agents/generalist/scripts/phase_shift.py``)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -19,11 +18,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _script():
-    path = ROOT / "agents/generalist/scripts/phase_shift.py"
-    spec = importlib.util.spec_from_file_location("phase_shift", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    from conftest import load_script
+
+    return load_script(ROOT / "agents/generalist/scripts/phase_shift.py")
 
 
 def test_trace_gamma_is_the_mean_path_parameter_of_each_step():

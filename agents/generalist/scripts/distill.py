@@ -1,9 +1,9 @@
 """Distil the generalist ensemble into one policy (agents/generalist/README.md, "Round 19b").
 
-Usage (from the repository root; ~15 min on 2 cores):
+Usage (from the repository root; ~22 min on 2 cores with the defaults):
 
     python agents/generalist/scripts/distill.py --out runs/D19 [--teacher agents/generalist]
-        [--draws 200] [--stride 5] [--epochs 40] [--no-dagger]
+        [--draws 200] [--distributions D1,D2,...] [--stride 5] [--epochs 40] [--no-dagger]
 
 The student is a copy of the teacher's member 0 (its PPO network and observation
 normaliser); its deterministic action is trained to equal the ensemble's mean clipped
@@ -181,27 +181,27 @@ def main(argv=None) -> int:
     if per < 1:
         p.error(f"--draws {a.draws} is fewer than the {len(dists)} distributions")
 
+    def seeds(k: int) -> range:  # round k's draw seeds, the same for every distribution
+        return range(DRAW0 + k * per, DRAW0 + (k + 1) * per)
+
     def draws(k: int) -> list[tuple[str, int]]:  # round k's draws: per distribution in turn
-        s0 = DRAW0 + k * per
-        return [(d, s) for s in range(s0, s0 + per) for d in dists]
+        return [(d, s) for s in seeds(k) for d in dists]
 
     report: dict = {"teacher": a.teacher, "student_init": m0, "distributions": dists,
                     "episode_seeds": list(EPISODE_SEEDS), "stride": a.stride, "rounds": []}  # fmt: skip
-    r1 = range(DRAW0, DRAW0 + per)
     X, Y, W = collect(teacher, teacher, gains, draws(0), a.stride, not a.no_progress)
     t1 = time.time()
     rep = fit(student_model, vn, X, Y, W, a.epochs)
-    report["rounds"].append({"kind": "behaviour cloning", "draws": [r1.start, r1.stop - 1],
+    report["rounds"].append({"kind": "behaviour cloning", "draws": [seeds(0)[0], seeds(0)[-1]],
                              "collect_s": t1 - t0, "fit_s": time.time() - t1, **rep})  # fmt: skip
     print(json.dumps(report["rounds"][-1]), flush=True)
     if not a.no_dagger:
         t2 = time.time()
-        r2 = range(r1.stop, r1.stop + per)
         X2, Y2, W2 = collect(student, teacher, gains, draws(1), a.stride, not a.no_progress)
         X, Y, W = np.concatenate([X, X2]), np.concatenate([Y, Y2]), np.concatenate([W, W2])
         t3 = time.time()
         rep = fit(student_model, vn, X, Y, W, a.epochs, seed=1)
-        report["rounds"].append({"kind": "DAgger", "draws": [r2.start, r2.stop - 1],
+        report["rounds"].append({"kind": "DAgger", "draws": [seeds(1)[0], seeds(1)[-1]],
                                  "collect_s": t3 - t2, "fit_s": time.time() - t3, **rep})  # fmt: skip
         print(json.dumps(report["rounds"][-1]), flush=True)
     os.makedirs(a.out, exist_ok=True)

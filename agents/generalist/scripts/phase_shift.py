@@ -1,9 +1,11 @@
 """How much of the agent's steady-state excess is a shift along the path (agents/generalist/README.md, "Round 19").
 
-Usage (from the repository root; ~10 min on 2 cores for all 25 disturbed scenarios):
+Usage (from the repository root; 4.5 min on 2 cores with --jobs 2 for all 25 disturbed
+scenarios):
 
     python agents/generalist/scripts/phase_shift.py [--agent DIR] [--suite heldout_v2]
-        [--tuned FILE] [--scenarios A,B,...] [--json OUT]
+        [--tuned FILE] [--scenarios A,B,...] [--jobs N] [--json OUT] [--plot PNG]
+        [--from-json JSON]
 
 The suite's ``max_disturbed_ss_excess_m`` compares the mean |y1|, |z1| over the *same
 time window* (t >= 60 s) of the agent and the tuned law.  A faster approach leaves the
