@@ -3,7 +3,8 @@
 Usage (from the repository root; ~22 min on 2 cores with the defaults):
 
     python agents/generalist/scripts/distill.py --out runs/D19 [--teacher agents/generalist]
-        [--draws 200] [--distributions D1,D2,...] [--stride 5] [--epochs 40] [--no-dagger]
+        [--draws 200] [--distributions D1,D2,...] [--stride 5] [--epochs 40]
+        [--dagger-rounds 1 | --no-dagger] [--net-arch 128,128] [--w-floor 0.02]
 
 The student is a copy of the teacher's member 0 (its PPO network and observation
 normaliser); its deterministic action is trained to equal the ensemble's mean clipped
@@ -12,9 +13,12 @@ action ā on the 32 gate features (the gate, envelope and holds act after it, un
 1. **Behaviour cloning**: the ensemble drives ``--draws`` training draws from 90 000
    (episode seeds 0, 1), split evenly over ``--distributions`` (default ``mixed_v1``); every ``--stride``-th step of every vehicle is a
    sample (features, ā, weight w = g·h + 0.02, h = ρ hold × settle hold).
-2. **DAgger** (one round): the student drives the next ``--draws`` draws, the ensemble
-   labels the states it visits, the samples are added and the fit repeated from the
-   cloned weights.
+2. **DAgger** (``--dagger-rounds``, default one): the student drives the next ``--draws``
+   draws, the ensemble labels the states it visits, the samples are added and the fit
+   repeated from the current weights.
+
+``--net-arch`` gives the student a fresh actor of another size (round 20) instead of member
+0's weights; ``--w-floor`` sets the weight floor.
 
 Writes ``OUT/`` as a gated residual agent directory (``best_model.zip``, the normaliser,
 ``config.json``, ``base_gains.json``; ``uuv-marl evaluate --agent OUT`` loads it) and
@@ -42,10 +46,11 @@ class _Recorder:
     """Wraps the acting policy's ``_action``: stores (features, teacher's ā, weight) of
     every ``stride``-th call."""
 
-    def __init__(self, actor, teacher, stride: int):
+    def __init__(self, actor, teacher, stride: int, w_floor: float = W_FLOOR):
         from uuv_marl.rl import gated as G
 
         self.G, self.actor, self.teacher, self.stride = G, actor, teacher, stride
+        self.w_floor = w_floor
         self.k = 0
         self.X, self.Y, self.W = [], [], []
         self._act = actor._action
@@ -57,7 +62,7 @@ class _Recorder:
             label = a if self.actor is self.teacher else self.teacher._action(feat)
             # the ρ hold reads obs[:, 0:7], which the features keep at the same indices
             h = self.G.hold_factor(feat, self.actor.cfg) * self.actor.state.settle
-            w = feat[:, -1] * h + W_FLOOR
+            w = feat[:, -1] * h + self.w_floor
             ok = np.isfinite(feat).all(axis=1) & np.isfinite(label).all(axis=1)
             self.X.append(feat[ok].astype(np.float32))
             self.Y.append(np.asarray(label, dtype=np.float32)[ok])
@@ -73,7 +78,7 @@ class _Recorder:
 
 
 def collect(actor, teacher, gains_data: dict, draws: list[tuple[str, int]], stride: int,
-            progress: bool = True):  # fmt: skip
+            progress: bool = True, w_floor: float = W_FLOOR):  # fmt: skip
     """Roll ``actor`` out on the (distribution, seed) draws; returns (features, ā labels,
     weights)."""
     from tqdm.auto import tqdm
@@ -83,7 +88,7 @@ def collect(actor, teacher, gains_data: dict, draws: list[tuple[str, int]], stri
     from uuv_marl.rl.tune import gains_from_json
 
     dists = {name: load_distribution(name) for name in {d for d, _ in draws}}
-    rec = _Recorder(actor, teacher, stride)
+    rec = _Recorder(actor, teacher, stride, w_floor)
     try:
         for name, s in tqdm(draws, desc="rollouts", unit="draw", disable=not progress):
             sc = dists[name].sample(s)
@@ -142,6 +147,20 @@ def fit(student, vn, X, Y, W, epochs: int, seed: int = 0) -> dict:
             "val_wmse_after": after, "val_w_mean_sq_label": scale, "epochs": epochs}  # fmt: skip
 
 
+def fresh_student(model, arch: list[int], seed: int = 0) -> None:
+    """Replace ``model``'s policy by a freshly initialised one whose actor has the layers
+    ``arch`` (the critic, activation and the rest of member 0's policy kwargs kept), so that
+    ``model.save`` / ``PPO.load`` rebuild the new size."""
+    import torch as th
+
+    kw = dict(model.policy_kwargs)
+    kw["net_arch"] = {**kw["net_arch"], "pi": list(arch)}
+    th.manual_seed(seed)
+    model.policy_kwargs = kw
+    model.policy = model.policy_class(model.observation_space, model.action_space,
+                                      model.lr_schedule, **kw).to(model.device)  # fmt: skip
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out", required=True, help="output agent directory")
@@ -152,12 +171,32 @@ def main(argv=None) -> int:
                    f"(default {DIST})")  # fmt: skip
     p.add_argument("--stride", type=int, default=5, help="sample every n-th step (default 5)")
     p.add_argument("--epochs", type=int, default=40, help="fit epochs per round (default 40)")
-    p.add_argument("--no-dagger", action="store_true", help="behaviour cloning only")
+    p.add_argument("--dagger-rounds", type=int, default=1,
+                   help="DAgger rounds after the cloning round (default 1)")  # fmt: skip
+    p.add_argument("--no-dagger", action="store_true", help="behaviour cloning only (= 0 rounds)")
+    p.add_argument("--net-arch", default=None,
+                   help="the student's policy layers, e.g. 128,128: a fresh network of that "
+                   "size (seed 0) instead of member 0's weights (default: member 0's)")  # fmt: skip
+    p.add_argument("--w-floor", type=float, default=W_FLOOR,
+                   help=f"weight floor added to the applied share g·h (default {W_FLOOR})")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     for name in ("draws", "stride", "epochs"):
         if getattr(a, name) < 1:
             p.error(f"--{name} must be >= 1, got {getattr(a, name)}")
+    if a.dagger_rounds < 0:
+        p.error(f"--dagger-rounds must be >= 0, got {a.dagger_rounds}")
+    if not (np.isfinite(a.w_floor) and a.w_floor > 0):
+        p.error(f"--w-floor must be a finite number > 0, got {a.w_floor}")
+    arch = None
+    if a.net_arch is not None:
+        try:
+            arch = [int(x) for x in a.net_arch.split(",")]
+        except ValueError:
+            arch = []
+        if not arch or min(arch) < 1:
+            p.error(f"--net-arch must be comma-separated layer sizes >= 1, got {a.net_arch!r}")
+    rounds = 0 if a.no_dagger else a.dagger_rounds
 
     import torch as th
     from stable_baselines3 import PPO
@@ -173,6 +212,8 @@ def main(argv=None) -> int:
         p.error(f"--teacher {a.teacher}: not an ensemble agent")
     m0 = os.path.join(a.teacher, info["members"][0])
     student_model = PPO.load(AF.model_zip(m0), device="cpu")
+    if arch is not None:
+        fresh_student(student_model, arch)
     vn = teacher.members[0].vn
     student = GatedPolicy(student_model, vn, teacher.cfg)
     gains = info["base_gains"]
@@ -187,21 +228,23 @@ def main(argv=None) -> int:
     def draws(k: int) -> list[tuple[str, int]]:  # round k's draws: per distribution in turn
         return [(d, s) for s in seeds(k) for d in dists]
 
-    report: dict = {"teacher": a.teacher, "student_init": m0, "distributions": dists,
-                    "episode_seeds": list(EPISODE_SEEDS), "stride": a.stride, "rounds": []}  # fmt: skip
-    X, Y, W = collect(teacher, teacher, gains, draws(0), a.stride, not a.no_progress)
+    report: dict = {"teacher": a.teacher, "student_init": m0 if arch is None else f"fresh {arch}",
+                    "distributions": dists, "episode_seeds": list(EPISODE_SEEDS),
+                    "stride": a.stride, "w_floor": a.w_floor, "rounds": []}  # fmt: skip
+    X, Y, W = collect(teacher, teacher, gains, draws(0), a.stride, not a.no_progress, a.w_floor)
     t1 = time.time()
     rep = fit(student_model, vn, X, Y, W, a.epochs)
     report["rounds"].append({"kind": "behaviour cloning", "draws": [seeds(0)[0], seeds(0)[-1]],
                              "collect_s": t1 - t0, "fit_s": time.time() - t1, **rep})  # fmt: skip
     print(json.dumps(report["rounds"][-1]), flush=True)
-    if not a.no_dagger:
+    for k in range(1, rounds + 1):
         t2 = time.time()
-        X2, Y2, W2 = collect(student, teacher, gains, draws(1), a.stride, not a.no_progress)
+        X2, Y2, W2 = collect(student, teacher, gains, draws(k), a.stride, not a.no_progress,
+                             a.w_floor)  # fmt: skip
         X, Y, W = np.concatenate([X, X2]), np.concatenate([Y, Y2]), np.concatenate([W, W2])
         t3 = time.time()
-        rep = fit(student_model, vn, X, Y, W, a.epochs, seed=1)
-        report["rounds"].append({"kind": "DAgger", "draws": [seeds(1)[0], seeds(1)[-1]],
+        rep = fit(student_model, vn, X, Y, W, a.epochs, seed=k)
+        report["rounds"].append({"kind": "DAgger", "draws": [seeds(k)[0], seeds(k)[-1]],
                                  "collect_s": t3 - t2, "fit_s": time.time() - t3, **rep})  # fmt: skip
         print(json.dumps(report["rounds"][-1]), flush=True)
     os.makedirs(a.out, exist_ok=True)
