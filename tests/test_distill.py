@@ -66,3 +66,35 @@ def test_fit_moves_member0_towards_the_labels(teacher):
     rep = ds.fit(model, pol.members[0].vn, X, Y, W, epochs=30)
     assert rep["samples"] == 40_000 and rep["val_samples"] == 2000
     assert rep["val_wmse_after"] < 0.5 * rep["val_wmse_before"]
+
+
+def test_fresh_student_has_the_new_actor_size_and_survives_save_and_load(teacher, tmp_path):
+    import torch as th
+    from stable_baselines3 import PPO
+
+    from uuv_marl.rl import agent_files as AF
+    from uuv_marl.rl.gated import GatedPolicy
+
+    ds = _script()
+    pol, info = teacher
+    m0 = AGENT / info["members"][0]
+    model = PPO.load(AF.model_zip(str(m0)), device="cpu")
+    vf_before = [p.shape for p in model.policy.mlp_extractor.value_net.parameters()]
+    ds.fresh_student(model, [96, 48])
+    shapes = [tuple(p.shape) for p in model.policy.mlp_extractor.policy_net.parameters()]
+    assert shapes == [(96, 32), (96,), (48, 96), (48,)]
+    assert model.policy.action_net.weight.shape == (3, 48)
+    assert [p.shape for p in model.policy.mlp_extractor.value_net.parameters()] == vf_before
+    # a fresh network: not member 0's output
+    X = np.random.default_rng(1).normal(0.0, 0.3, (64, 32)).astype(np.float32)
+    fresh = GatedPolicy(model, pol.members[0].vn, pol.cfg).raw_action(X)
+    assert not np.allclose(fresh, pol.members[0].raw_action(X), atol=1e-3)
+    with th.no_grad():
+        model.policy.action_net.bias.add_(0.25)  # a change that must survive the round trip
+    path = tmp_path / "student.zip"
+    model.save(path)
+    back = PPO.load(path, device="cpu")
+    np.testing.assert_array_equal(
+        GatedPolicy(back, pol.members[0].vn, pol.cfg).raw_action(X),
+        GatedPolicy(model, pol.members[0].vn, pol.cfg).raw_action(X),
+    )
