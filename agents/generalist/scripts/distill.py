@@ -177,8 +177,12 @@ def main(argv=None) -> int:
     p.add_argument("--net-arch", default=None,
                    help="the student's policy layers, e.g. 128,128: a fresh network of that "
                    "size (seed 0) instead of member 0's weights (default: member 0's)")  # fmt: skip
-    p.add_argument("--w-floor", type=float, default=W_FLOOR,
-                   help=f"weight floor added to the applied share g·h (default {W_FLOOR})")
+    p.add_argument(
+        "--w-floor",
+        type=float,
+        default=W_FLOOR,
+        help=f"weight floor added to the applied share g·h (default {W_FLOOR})",
+    )
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     for name in ("draws", "stride", "epochs"):
