@@ -1,14 +1,18 @@
 """How much a selection or suite score moves when the agent's action is scaled by 1 + ε
 (agents/generalist/README.md, "Round 20").
 
-Usage (from the repository root), any ``uuv-marl evaluate`` arguments after ``--``:
+Usage (from the repository root), any ``uuv-marl evaluate`` arguments after ``--``; or
+``--table NAME ...`` to print the selection terms of ``selection/NAME.*.json`` side by side:
 
-    python agents/generalist/scripts/sensitivity.py --eps 1e-4 -- --agent agents/generalist \\
+    python agents/generalist/scripts/sensitivity.py --eps=1e-4 -- --agent agents/generalist \\
         --selection mixed_v1_full --tuned agents/tuned/mixed_v1_guards.json --json OUT.json
+    python agents/generalist/scripts/sensitivity.py --table E16z4 \\
+        sensitivity/E16z4_eps1e-4 sensitivity/E16z4_eps-1e-4 D20
 
 The residual agent's unclipped mean action ā (before gate, envelope and holds) is
 multiplied by 1 + ε, a change far below what any distilled student or retraining can
 match (round 20's students differ from the ensemble by ~1 % in weighted squared error).
+Write a negative ε as ``--eps=-1e-4`` (argparse reads ``--eps -1e-4`` as two options).
 Comparing the report with the unscaled one shows which draws' scores are set by the
 closed loop's sensitivity to such a change rather than by the policy.  ~2.5 min per
 selection set on 2 cores (six networks).
@@ -17,6 +21,7 @@ selection set on 2 cores (six networks).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 import numpy as np
@@ -35,8 +40,47 @@ def scaled(load_agent, eps: float):
     return load
 
 
+def table(names: list[str]) -> str:
+    """Markdown table of the R19D terms (rule_r16.scores) of selection reports ``names``,
+    and per set the largest |Δ score| of any draw against the first name."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from rule_r14 import SETS
+    from rule_r16 import scores
+
+    rows = [scores(n) for n in names]
+    head = "| agent | " + " | ".join(f"{d} (worst)" for d in SETS)
+    head += " | v1/v2 mean | largest worst | noisy-draw ss excess | largest ss excess |"
+    out = [head, "|---" * (len(SETS) + 5) + "|"]
+    for r in rows:
+        cells = [
+            f"{r['sets'][d]['cost_vs_base']:+.4f} ({r['sets'][d]['worst_cost_vs_base']:+.3f})"
+            for d in SETS
+        ]
+        cells += [f"{r['mean']:+.4f}", f"{r['worst']:+.5f}", f"{1000 * r['noisy']:+.2f} mm",
+                  f"{1000 * r['ss']:.1f} mm"]  # fmt: skip
+        out.append(f"| {r['name']} | " + " | ".join(cells) + " |")
+    out.append("")
+    for r in rows[1:]:
+        d_max = []
+        for d in SETS:
+            a, b = rows[0]["sets"][d]["per_scenario"], r["sets"][d]["per_scenario"]
+            dd = [abs(y["mean_cost"] / y["base_cost"] - x["mean_cost"] / x["base_cost"])
+                  for x, y in zip(a, b, strict=True)]  # fmt: skip
+            d_max.append(f"{d} {max(dd):.4f}")
+        out.append(
+            f"{r['name']}: largest per-draw |Δ score| vs {rows[0]['name']}: " + ", ".join(d_max)
+        )
+    return "\n".join(out)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["--table"]:
+        if len(argv) < 2:
+            print(__doc__, file=sys.stderr)
+            return 2
+        print(table(argv[1:]))
+        return 0
     if "--" not in argv:
         print(__doc__, file=sys.stderr)
         return 2
