@@ -7,12 +7,13 @@ Usage (from the repository root; ~22 min on 2 cores with the defaults):
         [--dagger-rounds 1 | --no-dagger] [--net-arch 128,128] [--w-floor 0.02]
 
 The student is a copy of the teacher's member 0 (its PPO network and observation
-normaliser; with ``--net-arch`` a fresh actor of that size and member 0's normaliser); its deterministic action is trained to equal the ensemble's mean clipped
-action ā on the 32 gate features (the gate, envelope and holds act after it, unchanged).
+normaliser; with ``--net-arch`` a fresh actor of that size and member 0's normaliser);
+its deterministic action is trained to equal the ensemble's mean clipped action ā on the
+32 gate features (the gate, envelope and holds act after it, unchanged).
 
 1. **Behaviour cloning**: the ensemble drives ``--draws`` training draws from 90 000
-   (episode seeds 0, 1), split evenly over ``--distributions`` (default ``mixed_v1``); every ``--stride``-th step of every vehicle is a
-   sample (features, ā, weight w = g·h + floor, ``--w-floor`` 0.02 by default, h = ρ hold ×
+   (episode seeds 0, 1), split evenly over ``--distributions`` (default ``mixed_v1``);
+   every ``--stride``-th step of every vehicle is a sample (features, ā, weight w = g·h + floor, ``--w-floor`` 0.02 by default, h = ρ hold ×
    settle hold).
 2. **DAgger** (``--dagger-rounds``, default one): the student drives the next ``--draws``
    draws, the ensemble labels the states it visits, the samples are added and the fit
