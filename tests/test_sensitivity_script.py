@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,8 +37,6 @@ def test_scaled_loader_multiplies_the_action_and_records_the_scale():
 
 def test_bad_eps_is_refused(capsys):
     sens = _script()
-    import pytest
-
     with pytest.raises(SystemExit):
         sens.main(["--eps", "nan", "--", "--agent", "x"])
     assert "--eps" in capsys.readouterr().err

@@ -39,6 +39,13 @@ def _noisy(distribution: str, seed: int) -> bool:
     return bool(d.noise.enabled and not d.current.enabled)
 
 
+#: the table column of term (c): (header, row -> cell)
+NOISY_COL = (
+    "noisy-draw (no current) ss excess",
+    lambda r: f"{1000 * r['noisy']:+.2f} mm ({r['n_noisy']} draws)",
+)
+
+
 def scores(name: str) -> dict:
     """R14's scores plus the noisy-draw term (c) (noise on, current off)."""
     row = r14_scores(name)
@@ -71,14 +78,7 @@ def choose(rows: list[dict]) -> tuple[str, list[dict]]:
 def main(names: list[str]) -> str:
     rows = [scores(n) for n in names]
     win, ok = choose(rows)
-    extra = (
-        (
-            "noisy-draw (no current) ss excess",
-            lambda r: f"{1000 * r['noisy']:+.2f} mm ({r['n_noisy']} draws)",
-        ),
-        QUIET_COL,
-    )
-    return table(rows, win, ok, "R16", SETS, extra=extra, worst_fmt="+.5f")
+    return table(rows, win, ok, "R16", SETS, extra=(NOISY_COL, QUIET_COL), worst_fmt="+.5f")
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ import sys
 
 from rule_r8 import MEAN_TARGET, table
 from rule_r14 import QUIET_COL, SETS
-from rule_r16 import scores
+from rule_r16 import NOISY_COL, scores
 
 WORST_SLACK = 0.01
 SS_SLACK_M = 0.001
@@ -41,15 +41,8 @@ def main(names: list[str]) -> str:
         raise SystemExit("rule_r19d.py: give the reference and one candidate")
     rows = [scores(n) for n in names]
     ok = [rows[1]] if passes(rows[0], rows[1]) else []
-    extra = (
-        (
-            "noisy-draw (no current) ss excess",
-            lambda r: f"{1000 * r['noisy']:+.2f} mm ({r['n_noisy']} draws)",
-        ),
-        QUIET_COL,
-    )
     win = rows[1]["name"] if ok else rows[0]["name"]
-    out = table(rows, win, ok, "R19D", SETS, extra=extra, worst_fmt="+.5f")
+    out = table(rows, win, ok, "R19D", SETS, extra=(NOISY_COL, QUIET_COL), worst_fmt="+.5f")
     verdict = "kept as a second agent" if ok else "not kept"
     return out + f"\n{rows[1]['name']}: {verdict}"
 

@@ -58,12 +58,15 @@ def table(
     rows: list[dict], win: str, ok: list[dict], rule: str, sets=SETS, extra=(), worst_fmt="+.3f"
 ) -> str:
     """The markdown table of ``rows`` (rows[0] the reference) and the winner line.
-    ``extra``: (header, row -> cell) columns before the steady-state column (round 14)."""
+    ``extra``: (header, row -> cell) columns before the steady-state column (round 14).
+    ``rule`` None: the terms only, without the verdict column and the winner line."""
     head = " | ".join(f"{d} (worst)" for d in sets)
     xhead = "".join(f" {h} |" for h, _ in extra)
+    verdict = rule is not None
     lines = [
-        f"| candidate | {head} | v1/v2 mean | largest worst |{xhead} largest ss excess | {rule} |",
-        "|---|" + "---|" * (len(sets) + 4 + len(extra)),
+        f"| candidate | {head} | v1/v2 mean | largest worst |{xhead} largest ss excess |"
+        + (f" {rule} |" if verdict else ""),
+        "|---|" + "---|" * (len(sets) + 3 + verdict + len(extra)),
     ]
     for r in rows:
         cell = "reference" if r is rows[0] else ("eligible" if r in ok else "no")
@@ -76,9 +79,10 @@ def table(
         xcells = "".join(f" {fn(r)} |" for _, fn in extra)
         lines.append(
             f"| {r['name']} | {cells} | {r['mean']:+.4f} | {r['worst']:{worst_fmt}} |{xcells}"
-            f" {1000 * r['ss']:.1f} mm | {cell} |"
+            f" {1000 * r['ss']:.1f} mm |" + (f" {cell} |" if verdict else "")
         )
-    lines.append(f"\n{rule} winner: {win}")
+    if verdict:
+        lines.append(f"\n{rule} winner: {win}")
     return "\n".join(lines)
 
 

@@ -44,22 +44,12 @@ def table(names: list[str]) -> str:
     """Markdown table of the R19D terms (rule_r16.scores) of selection reports ``names``,
     and per set the largest |Δ score| of any draw against the first name."""
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from rule_r8 import table
     from rule_r14 import SETS
-    from rule_r16 import scores
+    from rule_r16 import NOISY_COL, scores
 
     rows = [scores(n) for n in names]
-    head = "| agent | " + " | ".join(f"{d} (worst)" for d in SETS)
-    head += " | v1/v2 mean | largest worst | noisy-draw ss excess | largest ss excess |"
-    out = [head, "|---" * (len(SETS) + 5) + "|"]
-    for r in rows:
-        cells = [
-            f"{r['sets'][d]['cost_vs_base']:+.4f} ({r['sets'][d]['worst_cost_vs_base']:+.3f})"
-            for d in SETS
-        ]
-        cells += [f"{r['mean']:+.4f}", f"{r['worst']:+.5f}", f"{1000 * r['noisy']:+.2f} mm",
-                  f"{1000 * r['ss']:.1f} mm"]  # fmt: skip
-        out.append(f"| {r['name']} | " + " | ".join(cells) + " |")
-    out.append("")
+    out = [table(rows, None, [], None, SETS, extra=(NOISY_COL,), worst_fmt="+.5f"), ""]
     for r in rows[1:]:
         d_max = []
         for d in SETS:
