@@ -109,6 +109,7 @@ GAIN_KEYS = GAIN_NAMES + (
     "surge_guard_mps", "surge_guard_width_mps", "surge_guard_thrust",
     "ilos_y", "ilos_z", "ilos_band_m", "ilos_rate_band_m_s", "ilos_filter_s",
     "ilos_deadband_m", "ilos_leak_s", "ilos_settle_m", "ilos_settle_filter_s",
+    "los_speed_ref_mps", "los_speed_power",
 )  # fmt: skip
 
 
@@ -182,11 +183,30 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     G[:, L.K2] = g["k2"]
     G[:, L.EPS1] = g["eps1"]
     G[:, L.EPS2] = g["eps2"]
+    if g.get("los_speed_ref_mps") is not None:
+        G[:, [L.EPS1, L.EPS2]] *= los_speed_factor(
+            G[:, L.V_D], g["los_speed_ref_mps"], g.get("los_speed_power", 1.0)
+        )[:, None]
+    elif g.get("los_speed_power") is not None:
+        raise ValueError("los_speed_power: needs los_speed_ref_mps (the reference speed)")
     G[:, L.K3] = g["k3"]
     G[:, L.K4] = g["k4"]
     G[:, L.KC] *= g.get("K_scale", 1.0)
     L.check_los_gains(G)
     return G
+
+
+def los_speed_factor(v_d, v_ref, power=1.0) -> np.ndarray:
+    """Factor max(1, v_D / v_ref)^p on the LOS ε1, ε2 of the speed-scheduled look-ahead
+    (docs/controller.md, "Speed-scheduled look-ahead"): above the reference speed the LOS
+    slope k/ε falls with the formation's nominal speed v_D, so the look-ahead distance grows
+    with it (p = 1: a constant look-ahead time).  ε only grows, so k² ≤ 4ε still holds.
+    ``v_ref`` in m/s (> 0), ``power`` p in [0.5, 4]."""
+    from uuv_marl.validators import _num
+
+    v_ref = _num(v_ref, "los_speed_ref_mps", gt=0.0, le=100.0)
+    power = _num(power, "los_speed_power", ge=0.5, le=4.0)
+    return np.maximum(1.0, np.asarray(v_d, dtype=np.float64) / v_ref) ** power
 
 
 def gains_from_json(scenario, data: dict) -> np.ndarray:
