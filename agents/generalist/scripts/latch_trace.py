@@ -6,6 +6,12 @@ Usage (from the repository root; a few seconds per call):
     python agents/generalist/scripts/latch_trace.py mixed_v1_turns:200022 --agent /path/to/agent
     python agents/generalist/scripts/latch_trace.py mixed_v1_turns:200022 --set eps1=x1.5 --set eps2=x1.5
     python agents/generalist/scripts/latch_trace.py mixed_v1_turns:200022 --rate-cap 1.0
+    python agents/generalist/scripts/latch_trace.py --scan mixed_v1_turns --draws 64 \
+        --set los_speed_ref_mps=3.0
+
+``--scan DISTRIBUTION`` counts, on the first ``--draws`` draws of its tune range (episode
+seeds 0, 1), the vehicles with more than 1 m of error in the window under the law and
+under the law with the ``--set`` changes (about 15 s per 64 draws on 2 cores).
 
 SCENARIO as in ``steady_diagnosis.py`` (``DISTRIBUTION:SEED``: episode seeds 10000, 10001).
 The law is ``agents/generalist/member0/base_gains.json`` (round 16's) unless ``--gains``
@@ -93,14 +99,51 @@ def trace(sc, seeds, gains: dict, agent: str | None = None) -> list[dict]:
     ]
 
 
+def _n_large(rows) -> int:
+    return sum(max(r["max_abs_z1_m"], r["max_abs_y1_m"]) > 1.0 for r in rows)
+
+
+def _scan_draw(seed: int, dist: str, laws: tuple[dict, dict]) -> tuple[int, int, int, int]:
+    from uuv_marl.distribution import load_distribution
+
+    sc = load_distribution(dist).sample(seed)
+    a, b = (trace(sc, [0, 1], g) for g in laws)
+    return seed, _n_large(a), _n_large(b), len(a)
+
+
+def scan(dist: str, draws: int, gains: str, sets: list[str], jobs: int = 2) -> str:
+    from concurrent.futures import ProcessPoolExecutor
+    from functools import partial
+
+    from uuv_marl.distribution import SEED_RANGES
+
+    laws = (_gains(gains, []), _gains(gains, sets))
+    lo = SEED_RANGES["tune"][0]
+    with ProcessPoolExecutor(jobs) as ex:
+        rows = list(ex.map(partial(_scan_draw, dist=dist, laws=laws), range(lo, lo + draws)))
+    lines = [f"{dist}, tune draws {lo}-{lo + draws - 1}: vehicles with an error above 1 m "
+             f"for t >= {WINDOW_S:g} s (law / law with {' '.join(sets) or 'no change'})"]  # fmt: skip
+    lines += [f"  draw {s}: {a} / {b} of {n}" for s, a, b, n in rows if a or b]
+    lines.append(
+        f"total: {sum(r[1] for r in rows)} / {sum(r[2] for r in rows)} of {sum(r[3] for r in rows)}"
+    )
+    return "\n".join(lines)
+
+
 def main(argv=None) -> str:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("scenario", help="scenario name, or DISTRIBUTION:SEED for one draw")
+    ap.add_argument("scenario", nargs="?", help="scenario name, or DISTRIBUTION:SEED")
+    ap.add_argument("--scan", metavar="DISTRIBUTION", help="count over tune draws instead")
+    ap.add_argument("--draws", type=int, default=64, help="--scan: number of tune draws")
     ap.add_argument("--agent", help="an agent directory (default: the base law alone)")
     ap.add_argument("--gains", default="agents/generalist/member0/base_gains.json")
     ap.add_argument("--set", action="append", default=[], help="KEY=VALUE or KEY=xFACTOR")
     ap.add_argument("--rate-cap", type=float, help="the scenario's rate cap on r1, q1 (rad/s)")
     a = ap.parse_args(argv)
+    if a.scan:
+        return scan(a.scan, a.draws, a.gains, a.set)
+    if not a.scenario:
+        ap.error("give a SCENARIO or --scan DISTRIBUTION")
     sc, seeds = _scenario(a.scenario)
     if a.rate_cap is not None:
         sc = sc.replace(**{"controller.rate_cap": a.rate_cap})
