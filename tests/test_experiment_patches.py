@@ -1,7 +1,10 @@
 """The kernel experiments kept as patches (agents/generalist/experiments/*.patch, README
-rounds 18 and 21) still apply to this tree, so their documented commands reproduce the
-tables; a grid script refuses to run without its patch instead of running the plain law."""
+rounds 18 and 21) apply to the commit recorded for each in experiments/BASES.json, so their
+documented commands reproduce the tables; a grid script refuses to run without its patch
+instead of running the plain law."""
 
+import json
+import os
 import shutil
 import subprocess
 import sys
@@ -20,12 +23,28 @@ def test_there_are_patches():
     }
 
 
+BASES = json.loads((ROOT / "agents/generalist/experiments/BASES.json").read_text())
+
+
+def test_every_patch_has_a_base():
+    assert {p.name for p in PATCHES} == set(BASES) - {"note"}
+
+
 @pytest.mark.parametrize("patch", PATCHES, ids=lambda p: p.name)
-def test_patch_applies(patch):
+def test_patch_applies_to_its_base(patch, tmp_path):
     if shutil.which("git") is None or not (ROOT / ".git").exists():
         pytest.skip("not a git checkout")
+    env = dict(os.environ, GIT_INDEX_FILE=str(tmp_path / "index"))
+    base = BASES[patch.name]
+    r = subprocess.run(["git", "read-tree", base], cwd=ROOT, env=env, capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"commit {base} not in this clone (shallow?)")
     r = subprocess.run(
-        ["git", "apply", "--check", str(patch)], cwd=ROOT, capture_output=True, text=True
+        ["git", "apply", "--check", "--cached", str(patch)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
     )
     assert r.returncode == 0, r.stderr
 

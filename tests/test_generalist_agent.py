@@ -70,12 +70,14 @@ def test_committed_report_reproduces(fresh):
     agent = fresh["agents"]["residual"]
     assert agent["kind"] == "ensemble" and agent["members"] == [f"member{k}" for k in range(6)]
     assert fresh["tuned_file"].endswith("agents/tuned/mixed_v1_guards.json")
-    # rounds 12-16: the members sit on the zone law, not on the comparison law
-    zone = json.loads((ROOT / "agents/tuned/mixed_v1_zone4.json").read_text())["gains"]
+    # rounds 12-22: the members sit on the zone law, not on the comparison law
+    zone = json.loads((ROOT / "agents/tuned/mixed_v1_zone6b.json").read_text())["gains"]
     assert agent["base_gains"] == zone
     assert (zone["ilos_band_m"], zone["ilos_z"]) == (0.5, 0.0) and zone["ilos_y"] > 1.0
     # round 16's deadband on the filtered error
     assert (zone["ilos_filter_s"], zone["ilos_deadband_m"], zone["ilos_leak_s"]) == (10, 0.03, 5)
+    # round 22c's cycle-triggered look-ahead
+    assert (zone["cycle_filter_s"], zone["cycle_share"], zone["cycle_eps_factor"]) == (30, 0.35, 1.5)
     gate = agent["gate"]
     assert gate["axis_scale"] == [1.0, 0.25, 1.0]
     assert (gate["du_start_mps"], gate["du_stop_mps"]) == (0.5, 1.0)

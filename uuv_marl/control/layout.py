@@ -48,14 +48,19 @@ ILOS_TF, ILOS_DEAD, ILOS_LEAK = 44, 45, 46
 # constant T_s of a second, faster low-pass filter y_q, z_q of the errors (s; 0 = no test)
 # and the band s (m): full rate for |y_q − y_f| <= s, fading to 0 at 2s
 ILOS_TS, ILOS_SETTLE = 47, 48
-NG = 49
+# cycle-triggered look-ahead (uuv_marl.control.paper.cycle_weight): filter time constant T_s
+# of the share s of time a rate command sat at the rate cap (s; 0 = off), the share s0 from
+# which the LOS ε grow (full at 2 s0) and their factor f there
+CYC_TS, CYC_S0, CYC_F = 49, 50, 51
+NG = 52
 
 # ---- controller state C (B, N, NC)
 C_TAU, C_S, C_R1F, C_Q1F, C_VDF, C_IPSI, C_ITH, C_IU = range(8)
 C_IY1, C_IZ1 = 8, 9  # integral-LOS states y_int, z_int (m) of the paper law
 C_YF, C_ZF = 10, 11  # the integral LOS's low-pass filtered y1, z1 (m), read by its deadband
 C_YQ, C_ZQ = 12, 13  # the same with the settle test's faster filter (m)
-NC = 14
+C_SAT = 14  # share of the last T_s seconds with a rate command at the cap (cycle look-ahead)
+NC = 15
 
 # ---- diagnostics D (B, N, ND)
 D_X1, D_Y1, D_Z1, D_PSIE, D_THE, D_AY, D_AZ, D_VBARD, D_SDOT, D_R1, D_Q1 = range(11)
@@ -153,6 +158,9 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
     G[:, ILOS_LEAK] = np.inf  # no leak
     G[:, ILOS_TS] = 0.0  # no settle test
     G[:, ILOS_SETTLE] = np.inf
+    G[:, CYC_TS] = 0.0  # no cycle-triggered look-ahead
+    G[:, CYC_S0] = 1.0
+    G[:, CYC_F] = 1.0
     check_los_gains(G)
     return G
 

@@ -99,6 +99,16 @@ def ilos_deadband(dead, e_f):
 
 
 @njit(cache=True, inline="always")
+def cycle_weight(s0, share):
+    """Weight of the cycle-triggered look-ahead (not in the paper; docs/controller.md,
+    "Cycle-triggered look-ahead"): 0 while the share of time a rate command sat at its cap
+    (the filtered controller state ``C_SAT``) is at most s0, rising linearly to 1 at 2 s0;
+    both LOS ε are multiplied by 1 + (f − 1) times it.  A limit cycle keeps a rate command
+    at its cap for a large share of the time; an approach or a turn does so briefly."""
+    return min(1.0, max(0.0, share / s0 - 1.0))
+
+
+@njit(cache=True, inline="always")
 def error_rates(xd, yd, zd, dx, dy, dz, sp, sdot, c1, c2, cpf, spf, ctf, stf, x1, y1, z1):
     """Cross-track and vertical error rates (ẏ1, ż1) of the error kinematics (3), corrected
     (docs/model.md, Path frame and errors (3)): ė = R_Fᵀ(ṗ − t̂ ṡ) − ω_F × e with
@@ -241,8 +251,13 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     s_z = g[L.ILOS_Z]
     y_eff = y1 + s_y * c[L.C_IY1]
     z_eff = z1 + s_z * c[L.C_IZ1]
-    dpsi, Ay, dAy = los_yaw(g[L.K1], g[L.EPS1], y_eff)
-    dth, Az, dAz = los_pitch(g[L.K2], g[L.EPS2], z_eff)
+    # cycle-triggered look-ahead (off at T_s = 0: the packed ε exactly)
+    t_c = g[L.CYC_TS]
+    fc = 1.0 + (g[L.CYC_F] - 1.0) * cycle_weight(g[L.CYC_S0], c[L.C_SAT]) if t_c > 0.0 else 1.0
+    eps1 = g[L.EPS1] * fc
+    eps2 = g[L.EPS2] * fc
+    dpsi, Ay, dAy = los_yaw(g[L.K1], eps1, y_eff)
+    dth, Az, dAz = los_pitch(g[L.K2], eps2, z_eff)
 
     m_u, m_v, m_w, m_q, m_r, m_ur, m_uq = masses(Pm)
     d_u, d_v, d_w, d_q, d_r = damping(Pm, u, v, w, q, r, th)
@@ -277,7 +292,7 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
     sy = ilos_zone(g[L.ILOS_SETTLE], yq - yf) if t_s > 0.0 else 1.0
     sz = ilos_zone(g[L.ILOS_SETTLE], zq - zf) if t_s > 0.0 else 1.0
     yi_dot = (
-        ilos_rate(g[L.EPS1], y1, y_eff)
+        ilos_rate(eps1, y1, y_eff)
         * ilos_zone(g[L.ILOS_BAND], y1)
         * ilos_zone(g[L.ILOS_RATE_BAND], y1dot)
         * hy
@@ -285,7 +300,7 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
         - (1.0 - hy) * c[L.C_IY1] / g[L.ILOS_LEAK]
     )
     zi_dot = (
-        ilos_rate(g[L.EPS2], z1, z_eff)
+        ilos_rate(eps2, z1, z_eff)
         * ilos_zone(g[L.ILOS_BAND], z1)
         * ilos_zone(g[L.ILOS_RATE_BAND], z1dot)
         * hz
@@ -297,6 +312,10 @@ def paper_control(Pm, g, c, x, y, z, th, ps, u, v, w, q, r, coord_err, br, kd, c
 
     r1 = yaw_rate_law(ct, g[L.K3], psi_e, dpsi, beta_dot, c1, sdot, dpsi_dot)
     q1 = pitch_rate_law(g[L.K4], th_e, dth, c2, sdot, dth_dot, alpha_dot)
+    if t_c > 0.0:
+        cap = g[L.RATE_CAP]
+        at_cap = 1.0 if (abs(r1) >= cap or abs(q1) >= cap) else 0.0
+        c[L.C_SAT] += dt * (at_cap - c[L.C_SAT]) / t_c
     r1 = saturate(r1, g[L.RATE_CAP])
     q1 = saturate(q1, g[L.RATE_CAP])
 

@@ -110,6 +110,7 @@ GAIN_KEYS = GAIN_NAMES + (
     "ilos_y", "ilos_z", "ilos_band_m", "ilos_rate_band_m_s", "ilos_filter_s",
     "ilos_deadband_m", "ilos_leak_s", "ilos_settle_m", "ilos_settle_filter_s",
     "los_speed_ref_mps", "los_speed_power",
+    "cycle_filter_s", "cycle_share", "cycle_eps_factor",
 )  # fmt: skip
 
 
@@ -131,7 +132,13 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     (:func:`uuv_marl.control.paper.ilos_deadband`).  ``g["ilos_settle_m"]`` (s) with
     ``g["ilos_settle_filter_s"]`` (T_s) is the settle test: the integrators run only where
     the error filtered with T_s differs from the T_f-filtered one by less than 2s
-    (:func:`uuv_marl.control.paper.ilos_zone`; default: no test).  Any key not in
+    (:func:`uuv_marl.control.paper.ilos_zone`; default: no test).  ``g["cycle_filter_s"]``
+    (T_s) switches on the cycle-triggered look-ahead: both ε grow by the factor
+    ``g["cycle_eps_factor"]`` (f, default 1.5) where the share of the last T_s seconds with
+    a rate command at its cap exceeds ``g["cycle_share"]`` (s0, default 0.3; full at 2 s0)
+    (:func:`uuv_marl.control.paper.cycle_weight`).  ``g["los_speed_ref_mps"]`` and
+    ``g["los_speed_power"]`` scale both ε with the nominal speed (:func:`los_speed_factor`).
+    Any key not in
     :data:`GAIN_KEYS` raises ValueError naming it."""
     unknown = sorted(set(g) - set(GAIN_KEYS))
     if unknown:
@@ -183,6 +190,10 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     G[:, L.K2] = g["k2"]
     G[:, L.EPS1] = g["eps1"]
     G[:, L.EPS2] = g["eps2"]
+    if g.get("cycle_filter_s") is not None:
+        G[:, L.CYC_TS] = _num(g["cycle_filter_s"], "cycle_filter_s", gt=0.0, le=ILOS_FILTER_MAX)
+        G[:, L.CYC_S0] = _num(g.get("cycle_share", 0.3), "cycle_share", gt=0.0, lt=0.5)
+        G[:, L.CYC_F] = _num(g.get("cycle_eps_factor", 1.5), "cycle_eps_factor", ge=1.0, le=10.0)
     if g.get("los_speed_ref_mps") is not None:
         G[:, [L.EPS1, L.EPS2]] *= los_speed_factor(
             G[:, L.V_D], g["los_speed_ref_mps"], g.get("los_speed_power", 1.0)

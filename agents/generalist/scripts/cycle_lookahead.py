@@ -2,16 +2,13 @@
 
 Usage (from the repository root; ~1 min on 2 cores):
 
-    git apply agents/generalist/experiments/round22b_cycle_lookahead.patch
     python agents/generalist/scripts/cycle_lookahead.py [--json rows.json]
-    git apply -R agents/generalist/experiments/round22b_cycle_lookahead.patch
 
 On the first ``--draws`` draws of mixed_v1's tune range (episode seeds 0, 1) this runs
 round 16's law (``agents/tuned/mixed_v1_zone4.json``) and the pre-registered grid
 T_s x s0 x f on it (both ε x 1 + (f − 1) w, w rising from 0 to 1 as the share of the last
-T_s seconds with a rate command at the cap goes from s0 to 2 s0; the patch's
-``cycle_weight``),
-each against the tuned law (``mixed_v1_guards.json``), and prints the table and the verdict
+T_s seconds with a rate command at the cap goes from s0 to 2 s0;
+``uuv_marl.control.paper.cycle_weight``), each against the tuned law (``mixed_v1_guards.json``), and prints the table and the verdict
 of the grid rule of agents/generalist/README.md, "Round 22b" (the lowest mean cost among the
 eligible variants wins).
 """
@@ -46,10 +43,6 @@ def main(argv=None) -> str:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--json", help="also write the per-draw rows here")
     a = ap.parse_args(argv)
-    from uuv_marl.rl.tune import GAIN_KEYS
-
-    if "cycle_filter_s" not in GAIN_KEYS:
-        raise SystemExit("apply agents/generalist/experiments/round22b_cycle_lookahead.patch")
     v = variants()
     return table(run_grid(v, a.draws, a.jobs, a.json), list(v), REF, "mean")
 

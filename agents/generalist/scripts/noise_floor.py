@@ -1,6 +1,7 @@
 """Round 18: the steady-state floor of the base law under sensor noise (a diagnosis, no choice).
 
-Usage (from the repository root; each under ~3 min on 2 cores):
+Usage (from the repository root, in a checkout of the commit that
+agents/generalist/experiments/BASES.json names for the patch; each under ~3 min on 2 cores):
 
     python agents/generalist/scripts/noise_floor.py --channels          # which noise drives it
     python agents/generalist/scripts/noise_floor.py --grid              # gain-only variants

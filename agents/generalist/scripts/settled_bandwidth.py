@@ -1,6 +1,7 @@
 """Round 21: a settled bandwidth in the base law, on the tune draws (no candidate came of it).
 
-Usage (from the repository root; ~6 min on 2 cores):
+Usage (from the repository root, in a checkout of the commit that
+agents/generalist/experiments/BASES.json names for the patch; ~6 min on 2 cores):
 
     git apply agents/generalist/experiments/round21_settled_bandwidth.patch
     python agents/generalist/scripts/settled_bandwidth.py --json /tmp/round21_grid.json
