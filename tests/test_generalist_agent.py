@@ -77,7 +77,11 @@ def test_committed_report_reproduces(fresh):
     # round 16's deadband on the filtered error
     assert (zone["ilos_filter_s"], zone["ilos_deadband_m"], zone["ilos_leak_s"]) == (10, 0.03, 5)
     # round 22c's cycle-triggered look-ahead
-    assert (zone["cycle_filter_s"], zone["cycle_share"], zone["cycle_eps_factor"]) == (30, 0.35, 1.5)
+    assert (zone["cycle_filter_s"], zone["cycle_share"], zone["cycle_eps_factor"]) == (
+        30,
+        0.35,
+        1.5,
+    )
     gate = agent["gate"]
     assert gate["axis_scale"] == [1.0, 0.25, 1.0]
     assert (gate["du_start_mps"], gate["du_stop_mps"]) == (0.5, 1.0)

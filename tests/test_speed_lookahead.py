@@ -58,7 +58,7 @@ def test_the_tuned_law_cycles_at_high_speed_and_a_longer_look_ahead_ends_it():
 
     sc, seeds = _scenario("mixed_v1_turns:200022")
     assert sc.coordination.v_D > 3.4
-    law = str(ROOT / "agents/generalist/member0/base_gains.json")
+    law = str(ROOT / "agents/tuned/mixed_v1_zone4.json")  # round 16's law (it cycles)
     rows = trace(sc, seeds, _gains(law, []))
     cyc = [r for r in rows if r["max_abs_z1_m"] > 1.0]
     assert len(cyc) == 4

@@ -14,8 +14,9 @@ seeds 0, 1), the vehicles with more than 1 m of error in the window under the la
 under the law with the ``--set`` changes (about 15 s per 64 draws on 2 cores).
 
 SCENARIO as in ``steady_diagnosis.py`` (``DISTRIBUTION:SEED``: episode seeds 10000, 10001).
-The law is ``agents/generalist/member0/base_gains.json`` (round 16's) unless ``--gains``
-names another gains JSON; ``--set KEY=VALUE`` or ``KEY=xF`` (a factor) changes one gain;
+The law is round 16's (``agents/tuned/mixed_v1_zone4.json``, the generalist's base law
+until round 22c, which cycles) unless ``--gains`` names another gains JSON (round 22c's
+is ``mixed_v1_zone6b.json``); ``--set KEY=VALUE`` or ``KEY=xF`` (a factor) changes one gain;
 ``--rate-cap`` the scenario's rate cap on r1, q1.  Printed per vehicle (episode, index):
 the largest |z1| and |y1| for t >= 60 s, the largest pitch rate |q| there, and whether the
 agent's holds let its residual through at every step of that window.
@@ -136,7 +137,7 @@ def main(argv=None) -> str:
     ap.add_argument("--scan", metavar="DISTRIBUTION", help="count over tune draws instead")
     ap.add_argument("--draws", type=int, default=64, help="--scan: number of tune draws")
     ap.add_argument("--agent", help="an agent directory (default: the base law alone)")
-    ap.add_argument("--gains", default="agents/generalist/member0/base_gains.json")
+    ap.add_argument("--gains", default="agents/tuned/mixed_v1_zone4.json", help="the law")
     ap.add_argument("--set", action="append", default=[], help="KEY=VALUE or KEY=xFACTOR")
     ap.add_argument("--rate-cap", type=float, help="the scenario's rate cap on r1, q1 (rad/s)")
     a = ap.parse_args(argv)
