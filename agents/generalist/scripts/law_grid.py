@@ -7,6 +7,7 @@ wins."""
 
 from __future__ import annotations
 
+import argparse
 import json
 from concurrent.futures import ProcessPoolExecutor
 from functools import partial
@@ -93,3 +94,19 @@ def table(rows, names: list[str], ref: str, objective: str) -> str:
     lines.append("")
     lines.append(f"winner: {best[0]}" if best else "no variant eligible: no candidate")
     return "\n".join(lines)
+
+
+def cli(doc: str, variants, ref: str, objective: str, argv=None, patch: str | None = None) -> str:
+    """The grid scripts' command line (``--draws``, ``--jobs``, ``--json``).  With ``patch``
+    it refuses to run unless the gain keys of that experiment patch exist."""
+    from uuv_marl.rl.tune import GAIN_KEYS
+
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    ap.add_argument("--draws", type=int, default=64)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--json", help="also write the per-draw rows here")
+    a = ap.parse_args(argv)
+    v = variants()
+    if patch is not None and set().union(*v.values()) - set(GAIN_KEYS):
+        raise SystemExit(f"apply agents/generalist/experiments/{patch}")
+    return table(run_grid(v, a.draws, a.jobs, a.json), list(v), ref, objective)

@@ -75,10 +75,16 @@ def choose(rows: list[dict]) -> tuple[str, list[dict]]:
     return win, ok
 
 
-def main(names: list[str]) -> str:
+def report(names: list[str], choose_fn=None, label: str = "R16") -> str:
+    """The rule's table for ``names`` (the first is the reference) with ``choose_fn``
+    (default R16's :func:`choose`; round 22's R22 passes its own)."""
     rows = [scores(n) for n in names]
-    win, ok = choose(rows)
-    return table(rows, win, ok, "R16", SETS, extra=(NOISY_COL, QUIET_COL), worst_fmt="+.5f")
+    win, ok = (choose_fn or choose)(rows)
+    return table(rows, win, ok, label, SETS, extra=(NOISY_COL, QUIET_COL), worst_fmt="+.5f")
+
+
+def main(names: list[str]) -> str:
+    return report(names)
 
 
 if __name__ == "__main__":

@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import sys
 
-from rule_r8 import table
-from rule_r14 import QUIET_COL, SETS
-from rule_r16 import NOISY_COL, QUIET_SLACK_M, SS_SLACK_M, WORST_SLACK, scores
+from rule_r16 import QUIET_SLACK_M, SS_SLACK_M, WORST_SLACK, report
 
 
 def choose(rows: list[dict]) -> tuple[str, list[dict]]:
@@ -41,9 +39,7 @@ def choose(rows: list[dict]) -> tuple[str, list[dict]]:
 
 
 def main(names: list[str]) -> str:
-    rows = [scores(n) for n in names]
-    win, ok = choose(rows)
-    return table(rows, win, ok, "R22", SETS, extra=(NOISY_COL, QUIET_COL), worst_fmt="+.5f")
+    return report(names, choose, "R22")
 
 
 if __name__ == "__main__":

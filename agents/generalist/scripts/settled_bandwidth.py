@@ -18,9 +18,7 @@ the table and the verdict of the grid rule of agents/generalist/README.md, "Roun
 
 from __future__ import annotations
 
-import argparse
-
-from law_grid import run_grid, table, zone4
+from law_grid import cli, zone4
 
 RATIOS = (0.25, 0.5)
 BANDS_M = (0.01, 0.03)
@@ -45,17 +43,7 @@ def variants() -> dict[str, dict]:
 
 
 def main(argv=None) -> str:
-    from uuv_marl.rl.tune import GAIN_KEYS
-
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--draws", type=int, default=64)
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--json", help="also write the per-draw rows here")
-    a = ap.parse_args(argv)
-    if "settled_ratio" not in GAIN_KEYS:
-        raise SystemExit("apply agents/generalist/experiments/round21_settled_bandwidth.patch")
-    v = variants()
-    return table(run_grid(v, a.draws, a.jobs, a.json), list(v), REF, "noisy")
+    return cli(__doc__, variants, REF, "noisy", argv, patch="round21_settled_bandwidth.patch")
 
 
 if __name__ == "__main__":

@@ -14,9 +14,7 @@ eligible variants wins).
 
 from __future__ import annotations
 
-import argparse
-
-from law_grid import run_grid, table, zone4
+from law_grid import cli, zone4
 
 V_REFS = (2.0, 2.5, 3.0)
 POWERS = (1.0, 2.0)
@@ -33,13 +31,7 @@ def variants() -> dict[str, dict]:
 
 
 def main(argv=None) -> str:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--draws", type=int, default=64)
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--json", help="also write the per-draw rows here")
-    a = ap.parse_args(argv)
-    v = variants()
-    return table(run_grid(v, a.draws, a.jobs, a.json), list(v), REF, "mean")
+    return cli(__doc__, variants, REF, "mean", argv)
 
 
 if __name__ == "__main__":
