@@ -104,8 +104,9 @@ def cycle_weight(s0, share):
     "Cycle-triggered look-ahead"): 0 while the share of time a rate command sat at its cap
     (the filtered controller state ``C_SAT``) is at most s0, rising linearly to 1 at 2 s0;
     both LOS ε are multiplied by 1 + (f − 1) times it.  A limit cycle keeps a rate command
-    at its cap for a large share of the time; an approach or a turn does so briefly."""
-    return min(1.0, max(0.0, share / s0 - 1.0))
+    at its cap for a large share of the time; an approach or a turn does so briefly.
+    The ramp is the deadband's (:func:`ilos_deadband` with d = s0; the share is >= 0)."""
+    return ilos_deadband(s0, share)
 
 
 @njit(cache=True, inline="always")
