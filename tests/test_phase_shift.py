@@ -39,6 +39,25 @@ def test_trace_gamma_is_the_mean_path_parameter_of_each_step():
     np.testing.assert_allclose(m["trace_gamma"], want, rtol=0, atol=1e-12)
 
 
+def test_seeded_batch_is_the_batch_run_episodes_steps():
+    """The scripts' per-step loops start from ``seeded_batch``: stepping it by hand gives
+    run_episodes' trace, and no seeds is a clear error."""
+    from uuv_marl.rl.episodes import seeded_batch
+
+    sc = load_scenario("paper_disturbed_v0").replace(**{"sim.duration": 3.0})
+    seeds = [1000, 1001]
+    m = run_episodes(sc, seeds, None, traces=True)
+    env, rng = seeded_batch(sc, seeds)
+    assert env.mode == "reference" and env.B == 2
+    got = []
+    for _ in range(env.n_steps):
+        env.step(rng, None)
+        got.append(np.abs(env.extra[:, :, 3]).mean())
+    np.testing.assert_allclose(m["trace_cross_track"], got, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="seeds: need at least one"):
+        seeded_batch(sc, [])
+
+
 @pytest.mark.jit_only  # ~8 runs of 65 s: too slow uncompiled; pure episode logic
 def test_a_surge_pulse_moves_the_law_along_the_path_and_match_lead_finds_its_length():
     """The tuned law with its guards on paper_v0 (65 s): a forward pulse puts the formation

@@ -36,6 +36,7 @@ import numpy as np
 
 __all__ = [
     "run_episodes",
+    "seeded_batch",
     "analytic_cost",
     "METRIC_KEYS",
     "SS_KEYS",
@@ -64,6 +65,45 @@ SS_T0 = 60.0
 PolicyFn = Callable[[np.ndarray], np.ndarray]
 
 
+def seeded_batch(
+    scenario,
+    seeds: Sequence[int],
+    policy: PolicyFn | None = None,
+    *,
+    mode: str = "residual",
+    alpha: float = 1.0,
+    gains: np.ndarray | None = None,
+    overrides: dict | None = None,
+):
+    """The seeded batch every episode runner starts from; returns ``(env, step_rng)``.
+
+    A ``BatchEnv`` of B = ``len(seeds)`` episodes (``mode``, or ``"reference"`` when
+    ``policy`` is None), episode ``k`` reset from ``np.random.default_rng(seeds[k])``,
+    ``policy.reset(B·N)`` called if the policy has it, and the per-step generator
+    ``np.random.default_rng([*seeds, STEP_SALT])`` to pass to ``env.step``.  Scripts that
+    record other per-step quantities than :func:`run_episodes` build on this, so their
+    episodes are the suite's, draw for draw.
+    """
+    from uuv_marl.envs.batch import BatchEnv
+
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds: need at least one episode seed, got none")
+    env = BatchEnv(
+        scenario,
+        batch_size=len(seeds),
+        mode=mode if policy is not None else "reference",
+        alpha=alpha,
+        gains=gains,
+        **(overrides or {}),
+    )
+    if policy is not None and hasattr(policy, "reset"):
+        policy.reset(len(seeds) * env.N)
+    for b, s in enumerate(seeds):
+        env.reset(np.random.default_rng(s), envs=[b])
+    return env, np.random.default_rng([*seeds, STEP_SALT])
+
+
 def run_episodes(
     scenario,
     seeds: Sequence[int],
@@ -83,26 +123,10 @@ def run_episodes(
     episodes and vehicles at each step) and ``trace_gamma`` (the mean path parameter γ
     over the same: how far along its path the formation is).
     """
-    from uuv_marl.envs.batch import BatchEnv
-
     seeds = [int(s) for s in seeds]
-    B = len(seeds)
-    if B == 0:
-        raise ValueError("run_episodes: no seeds")
-    env = BatchEnv(
-        scenario,
-        batch_size=B,
-        mode=mode if policy is not None else "reference",
-        alpha=alpha,
-        gains=gains,
-        **(overrides or {}),
-    )
-    N, T = env.N, env.n_steps
-    if policy is not None and hasattr(policy, "reset"):
-        policy.reset(B * N)
-    for b, s in enumerate(seeds):
-        env.reset(np.random.default_rng(s), envs=[b])
-    step_rng = np.random.default_rng([*seeds, STEP_SALT])
+    env, step_rng = seeded_batch(scenario, seeds, policy, mode=mode, alpha=alpha, gains=gains,
+                                 overrides=overrides)  # fmt: skip
+    B, N, T = len(seeds), env.N, env.n_steps
     alive = np.ones(B, dtype=bool)
     failed = np.zeros(B, dtype=bool)
     causes: list[str] = [""] * B

@@ -46,10 +46,9 @@ def _gains(path: str, sets: list[str]) -> dict:
 def trace(sc, seeds, gains: dict, agent: str | None = None) -> list[dict]:
     """Per vehicle: largest |z1|, |y1|, |q| in the window and the share of it with the
     residual let through (None without an agent)."""
-    from uuv_marl.envs.batch import BatchEnv
     from uuv_marl.envs.observation import IX, SCALE
     from uuv_marl.rl import gated as G
-    from uuv_marl.rl.episodes import STEP_SALT
+    from uuv_marl.rl.episodes import seeded_batch
     from uuv_marl.rl.tune import gains_from_json
 
     pol = None
@@ -58,15 +57,8 @@ def trace(sc, seeds, gains: dict, agent: str | None = None) -> list[dict]:
 
         pol, _ = load_agent(agent)
     B = len(seeds)
-    env = BatchEnv(
-        sc, batch_size=B, mode="residual" if pol else "reference", gains=gains_from_json(sc, gains)
-    )
+    env, rng = seeded_batch(sc, seeds, pol, gains=gains_from_json(sc, gains))
     N, T = env.N, env.n_steps
-    if pol is not None:
-        pol.reset(B * N)
-    for b, s in enumerate(seeds):
-        env.reset(np.random.default_rng(s), envs=[b])
-    rng = np.random.default_rng([*seeds, STEP_SALT])
     z = np.zeros(B * N)
     y = np.zeros(B * N)
     q = np.zeros(B * N)

@@ -34,9 +34,8 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1), distribution: str = "mixed_
     from tqdm import tqdm
 
     from uuv_marl.distribution import SEED_RANGES, load_distribution
-    from uuv_marl.envs.batch import BatchEnv
     from uuv_marl.envs.observation import IX, SCALE
-    from uuv_marl.rl.episodes import SS_T0, STEP_SALT
+    from uuv_marl.rl.episodes import SS_T0, seeded_batch
     from uuv_marl.rl.gated import FeatureState, GateConfig, _rho, settle_sigma
     from uuv_marl.rl.tune import gains_from_json
 
@@ -54,10 +53,7 @@ def measure(n_draws: int = 30, episode_seeds=(0, 1), distribution: str = "mixed_
         if d.noise.enabled or d.current.enabled:
             seeds = list(episode_seeds)
             B = len(seeds)
-            env = BatchEnv(sc, batch_size=B, mode="reference", gains=gains_from_json(sc, tuned))
-            for b, s in enumerate(seeds):
-                env.reset(np.random.default_rng(s), envs=[b])
-            rng = np.random.default_rng([*seeds, STEP_SALT])
+            env, rng = seeded_batch(sc, seeds, gains=gains_from_json(sc, tuned))
             st = FeatureState(B * env.N, cfg)
             alive = np.ones(B, dtype=bool)
             for t in range(env.n_steps):

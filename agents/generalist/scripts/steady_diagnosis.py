@@ -39,18 +39,12 @@ def _scenario(name: str):
 def rollout(sc, seeds, policy, gains) -> dict:
     """Per-step mean reward (T, B), y1 (T, B, N), the hold factor (T, B, N), the cost per
     term (T, N_TERMS, mean over episodes and vehicles) and the mean |residual| (T, 3)."""
-    from uuv_marl.envs.batch import BatchEnv
     from uuv_marl.rl import gated as G
-    from uuv_marl.rl.episodes import STEP_SALT
+    from uuv_marl.rl.episodes import seeded_batch
 
     B = len(seeds)
-    env = BatchEnv(sc, batch_size=B, mode="residual" if policy else "reference", gains=gains)
+    env, rng = seeded_batch(sc, seeds, policy, gains=gains)
     N, T = env.N, env.n_steps
-    if policy is not None:
-        policy.reset(B * N)
-    for b, s in enumerate(seeds):
-        env.reset(np.random.default_rng(s), envs=[b])
-    rng = np.random.default_rng([*seeds, STEP_SALT])
     R, Y, H = np.zeros((T, B)), np.zeros((T, B, N)), np.zeros((T, B, N))
     C, A = np.zeros((T, env.terms.shape[-1])), np.zeros((T, 3))
     for t in range(T):
