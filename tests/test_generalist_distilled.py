@@ -1,0 +1,120 @@
+"""The distilled generalist (agents/generalist_distilled: one 128×128 gated residual policy
+distilled from the shipped ensemble, agents/generalist/README.md "Round 23").
+
+Fast: the agent loads as a single policy on the ensemble's base law and gate, and its
+committed selection reports pass rule R19D against the ensemble's (the rule it was kept
+by).  Slow: ``uuv-marl evaluate --agent agents/generalist_distilled --suite heldout_v2``
+re-run with the code on this branch reproduces the committed report, and the issue-12
+targets are checked on the fresh numbers (those the committed report misses are strict
+xfails, so the README's claims stay true).
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from uuv_marl.cli import main
+
+ABS_FLOOR = 1e-9  # m: steady-state errors at round-off level (conftest.ABS_FLOOR)
+
+ROOT = Path(__file__).resolve().parent.parent
+AGENT = ROOT / "agents" / "generalist_distilled"
+TEACHER = ROOT / "agents" / "generalist"
+REPORT = AGENT / "eval_heldout_v2.json"
+#: the CPU that wrote the committed report (as in test_generalist_agent.py)
+REPORT_CPU = ("AuthenticAMD", "AVX2")
+
+COMMITTED = json.loads(REPORT.read_text()) if REPORT.exists() else None
+MET = {k for k, v in (COMMITTED or {}).get("summary", {}).get("met", {}).items() if v}
+
+
+def test_it_is_one_policy_on_the_ensembles_law_and_gate():
+    import torch as th
+
+    from uuv_marl.rl.evaluate import load_agent
+
+    pol, info = load_agent(str(AGENT))
+    teacher, tinfo = load_agent(str(TEACHER))
+    assert info["kind"] != "ensemble" and tinfo["kind"] == "ensemble"
+    assert info["base_gains"] == tinfo["base_gains"]
+    assert pol.cfg.to_dict() == teacher.cfg.to_dict()
+    layers = [m for m in pol.model.policy.mlp_extractor.policy_net if isinstance(m, th.nn.Linear)]
+    assert [m.out_features for m in layers] == [128, 128]
+    cfg = json.loads((AGENT / "config.json").read_text())
+    assert cfg["distilled"]["from"] == "agents/generalist"
+    rep = json.loads((AGENT / "distill.json").read_text())
+    assert [r["kind"] for r in rep["rounds"]] == ["behaviour cloning", "DAgger", "DAgger"]
+    # the data draws lie inside the training range (0-99 999), away from selection and suite
+    assert all(90_000 <= s <= 99_999 for r in rep["rounds"] for s in r["draws"])
+
+
+def test_committed_selection_passes_r19d_against_the_ensemble():
+    import sys
+
+    sys.path.insert(0, str(TEACHER / "scripts"))  # the rule scripts import each other
+    import rule_r19d as r
+
+    ref, cand = r.scores("E16z6b"), r.scores("D23")
+    assert r.passes(ref, cand)
+    assert cand["worst"] <= ref["worst"] + r.WORST_SLACK
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory):
+    path = tmp_path_factory.mktemp("suite") / "eval_heldout_v2.json"
+    args = ["evaluate", "--agent", str(AGENT), "--suite", "heldout_v2", "--json", str(path)]
+    assert main([*args, "--no-progress"]) == 0
+    return json.loads(path.read_text())
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(2700)
+def test_committed_report_reproduces(fresh):
+    from conftest import report_rel
+
+    learned_policy_rel = report_rel(REPORT_CPU)
+    assert COMMITTED is not None, f"missing {REPORT}"
+    assert set(fresh["scenarios"]) == set(COMMITTED["scenarios"])
+    keys = ("mean_cost", "failure_rate", "ss_abs_cross_track_m", "ss_abs_vertical_m")
+    for name, rep in COMMITTED["scenarios"].items():
+        for pol, m in rep["policies"].items():
+            for key in keys:
+                want, got = m[key], fresh["scenarios"][name]["policies"][pol][key]
+                if want is None:
+                    assert got is None, (name, pol, key)
+                else:
+                    rel = learned_policy_rel if pol == "residual" else 1e-9
+                    assert got == pytest.approx(want, rel=rel, abs=ABS_FLOOR), (name, pol, key)
+    tol = 1e-9 if learned_policy_rel <= 1e-9 else 1e-3
+    for key, want in COMMITTED["summary"].items():
+        if isinstance(want, float):
+            assert abs(fresh["summary"][key] - want) <= tol, ("summary", key)
+    assert fresh["tuned_file"].endswith("agents/tuned/mixed_v1_guards.json")
+
+
+TARGET_KEYS = [
+    "disturbed_cost_vs_analytic",
+    "disturbed_cost_vs_tuned",
+    "worst_disturbed_cost_vs_tuned",
+    "max_clean_ss_abs_m",
+    "max_clean_cost_vs_analytic",
+    "max_failure_rate_excess",
+    "max_disturbed_ss_excess_m",
+]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(2700)
+@pytest.mark.parametrize(
+    "key",
+    [
+        k if k in MET else pytest.param(k, marks=pytest.mark.xfail(strict=True, reason="missed"))
+        for k in TARGET_KEYS
+    ],
+)
+def test_target(fresh, key):
+    from uuv_marl.rl.suite import TARGETS
+
+    value = fresh["summary"][key]
+    assert value is not None and value <= TARGETS[key], (key, value)
