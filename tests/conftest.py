@@ -62,6 +62,50 @@ def report_rel(written_on: tuple[str, str]) -> float:
     return 1e-9 if same else OTHER_CPU_REL
 
 
+#: the issue-12 summary keys with a target (uuv_marl.rl.suite.TARGETS), in report order
+SUITE_TARGET_KEYS = (
+    "disturbed_cost_vs_analytic",
+    "disturbed_cost_vs_tuned",
+    "worst_disturbed_cost_vs_tuned",
+    "max_clean_ss_abs_m",
+    "max_clean_cost_vs_analytic",
+    "max_failure_rate_excess",
+    "max_disturbed_ss_excess_m",
+)
+
+
+def suite_target_params(committed: dict | None) -> list:
+    """``SUITE_TARGET_KEYS`` as pytest params: the keys whose target the committed suite
+    report misses are strict xfails, so a README that says "missed" fails loudly once the
+    agent meets it."""
+    met = {k for k, v in (committed or {}).get("summary", {}).get("met", {}).items() if v}
+    xfail = pytest.mark.xfail(strict=True, reason="missed")
+    return [k if k in met else pytest.param(k, marks=xfail) for k in SUITE_TARGET_KEYS]
+
+
+def assert_suite_report_reproduces(fresh: dict, committed: dict, written_on: tuple[str, str]):
+    """A re-run ``uuv-marl evaluate --suite`` report against the committed one: every
+    scenario's and policy's cost, failure rate and steady-state errors, the learned policy
+    at :func:`report_rel` of the CPU that wrote the report, the analytic laws at 1e-9; the
+    summary's float keys at 1e-9 on that CPU (else 1e-3: it mixes both kinds)."""
+    rel_learned = report_rel(written_on)
+    assert set(fresh["scenarios"]) == set(committed["scenarios"])
+    keys = ("mean_cost", "failure_rate", "ss_abs_cross_track_m", "ss_abs_vertical_m")
+    for name, rep in committed["scenarios"].items():
+        for pol, m in rep["policies"].items():
+            for key in keys:
+                want, got = m[key], fresh["scenarios"][name]["policies"][pol][key]
+                if want is None:
+                    assert got is None, (name, pol, key)
+                else:
+                    rel = rel_learned if pol == "residual" else 1e-9
+                    assert got == pytest.approx(want, rel=rel, abs=ABS_FLOOR), (name, pol, key)
+    tol = 1e-9 if rel_learned <= 1e-9 else 1e-3
+    for key, want in committed["summary"].items():
+        if isinstance(want, float):
+            assert abs(fresh["summary"][key] - want) <= tol, ("summary", key)
+
+
 def cpu_vendor() -> str | None:
     """The CPU vendor string (``GenuineIntel``, ``AuthenticAMD``), or None where /proc/cpuinfo
     is not available (then the cross-CPU tolerance applies)."""

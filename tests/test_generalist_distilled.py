@@ -13,10 +13,9 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import suite_target_params
 
 from uuv_marl.cli import main
-
-ABS_FLOOR = 1e-9  # m: steady-state errors at round-off level (conftest.ABS_FLOOR)
 
 ROOT = Path(__file__).resolve().parent.parent
 AGENT = ROOT / "agents" / "generalist_distilled"
@@ -26,7 +25,6 @@ REPORT = AGENT / "eval_heldout_v2.json"
 REPORT_CPU = ("AuthenticAMD", "AVX2")
 
 COMMITTED = json.loads(REPORT.read_text()) if REPORT.exists() else None
-MET = {k for k, v in (COMMITTED or {}).get("summary", {}).get("met", {}).items() if v}
 
 
 def test_it_is_one_policy_on_the_ensembles_law_and_gate():
@@ -71,48 +69,16 @@ def fresh(tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.timeout(2700)
 def test_committed_report_reproduces(fresh):
-    from conftest import report_rel
+    from conftest import assert_suite_report_reproduces
 
-    learned_policy_rel = report_rel(REPORT_CPU)
     assert COMMITTED is not None, f"missing {REPORT}"
-    assert set(fresh["scenarios"]) == set(COMMITTED["scenarios"])
-    keys = ("mean_cost", "failure_rate", "ss_abs_cross_track_m", "ss_abs_vertical_m")
-    for name, rep in COMMITTED["scenarios"].items():
-        for pol, m in rep["policies"].items():
-            for key in keys:
-                want, got = m[key], fresh["scenarios"][name]["policies"][pol][key]
-                if want is None:
-                    assert got is None, (name, pol, key)
-                else:
-                    rel = learned_policy_rel if pol == "residual" else 1e-9
-                    assert got == pytest.approx(want, rel=rel, abs=ABS_FLOOR), (name, pol, key)
-    tol = 1e-9 if learned_policy_rel <= 1e-9 else 1e-3
-    for key, want in COMMITTED["summary"].items():
-        if isinstance(want, float):
-            assert abs(fresh["summary"][key] - want) <= tol, ("summary", key)
+    assert_suite_report_reproduces(fresh, COMMITTED, REPORT_CPU)
     assert fresh["tuned_file"].endswith("agents/tuned/mixed_v1_guards.json")
-
-
-TARGET_KEYS = [
-    "disturbed_cost_vs_analytic",
-    "disturbed_cost_vs_tuned",
-    "worst_disturbed_cost_vs_tuned",
-    "max_clean_ss_abs_m",
-    "max_clean_cost_vs_analytic",
-    "max_failure_rate_excess",
-    "max_disturbed_ss_excess_m",
-]
 
 
 @pytest.mark.slow
 @pytest.mark.timeout(2700)
-@pytest.mark.parametrize(
-    "key",
-    [
-        k if k in MET else pytest.param(k, marks=pytest.mark.xfail(strict=True, reason="missed"))
-        for k in TARGET_KEYS
-    ],
-)
+@pytest.mark.parametrize("key", suite_target_params(COMMITTED))
 def test_target(fresh, key):
     from uuv_marl.rl.suite import TARGETS
 
