@@ -83,6 +83,18 @@ def suite_target_params(committed: dict | None) -> list:
     return [k if k in met else pytest.param(k, marks=xfail) for k in SUITE_TARGET_KEYS]
 
 
+def rerun_suite(agent, out_dir, suite: str = "heldout_v2") -> dict:
+    """``uuv-marl evaluate --agent AGENT --suite SUITE --json`` into ``out_dir``; the report."""
+    import json
+
+    from uuv_marl.cli import main
+
+    path = out_dir / f"eval_{suite}.json"
+    args = ["evaluate", "--agent", str(agent), "--suite", suite, "--json", str(path)]
+    assert main([*args, "--no-progress"]) == 0
+    return json.loads(path.read_text())
+
+
 def assert_suite_report_reproduces(fresh: dict, committed: dict, written_on: tuple[str, str]):
     """A re-run ``uuv-marl evaluate --suite`` report against the committed one: every
     scenario's and policy's cost, failure rate and steady-state errors, the learned policy

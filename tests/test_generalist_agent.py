@@ -12,9 +12,7 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import suite_target_params
-
-from uuv_marl.cli import main
+from conftest import rerun_suite, suite_target_params
 
 ROOT = Path(__file__).resolve().parent.parent
 AGENT = ROOT / "agents" / "generalist"
@@ -37,10 +35,7 @@ COMMITTED = json.loads(REPORT.read_text()) if REPORT.exists() else None
 
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory):
-    path = tmp_path_factory.mktemp("suite") / "eval_heldout_v2.json"
-    args = ["evaluate", "--agent", str(AGENT), "--suite", "heldout_v2", "--json", str(path)]
-    assert main([*args, "--no-progress"]) == 0
-    return json.loads(path.read_text())
+    return rerun_suite(AGENT, tmp_path_factory.mktemp("suite"))
 
 
 def test_committed_report_reproduces(fresh):
