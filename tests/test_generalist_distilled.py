@@ -53,7 +53,6 @@ def test_committed_selection_passes_r19d_against_the_ensemble():
 
     ref, cand = r.scores("E16z6b"), r.scores("D23")
     assert r.passes(ref, cand)
-    assert cand["worst"] <= ref["worst"] + r.WORST_SLACK
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uuv_marl.envs.batch import BatchEnv
-from uuv_marl.rl.episodes import STEP_SALT, run_episodes
+from uuv_marl.rl.episodes import run_episodes
 from uuv_marl.rl.tune import gains_from_json
 from uuv_marl.scenario import load_scenario
 
@@ -23,25 +22,10 @@ def _script():
     return load_script(ROOT / "agents/generalist/scripts/phase_shift.py")
 
 
-def test_trace_gamma_is_the_mean_path_parameter_of_each_step():
-    sc = load_scenario("paper_disturbed_v0").replace(**{"sim.duration": 3.0})
-    seeds = [1000, 1001]
-    m = run_episodes(sc, seeds, None, traces=True)
-    env = BatchEnv(sc, batch_size=2, mode="reference")
-    for b, s in enumerate(seeds):
-        env.reset(np.random.default_rng(s), envs=[b])
-    rng = np.random.default_rng([*seeds, STEP_SALT])
-    want = []
-    for _ in range(env.n_steps):
-        env.step(rng, None)
-        want.append(env.sim.gamma.mean())
-    assert len(m["trace_gamma"]) == env.n_steps
-    np.testing.assert_allclose(m["trace_gamma"], want, rtol=0, atol=1e-12)
-
-
-def test_seeded_batch_is_the_batch_run_episodes_steps():
-    """The scripts' per-step loops start from ``seeded_batch``: stepping it by hand gives
-    run_episodes' trace, and no seeds is a clear error."""
+def test_traces_are_the_per_step_means_of_the_seeded_batch():
+    """``trace_gamma`` is the mean path parameter γ of each step and ``trace_cross_track``
+    the mean |y1|, stepping by hand the batch ``seeded_batch`` builds (the one the scripts'
+    per-step loops start from); no seeds is a clear error."""
     from uuv_marl.rl.episodes import seeded_batch
 
     sc = load_scenario("paper_disturbed_v0").replace(**{"sim.duration": 3.0})
@@ -49,11 +33,14 @@ def test_seeded_batch_is_the_batch_run_episodes_steps():
     m = run_episodes(sc, seeds, None, traces=True)
     env, rng = seeded_batch(sc, seeds)
     assert env.mode == "reference" and env.B == 2
-    got = []
+    gamma, cross = [], []
     for _ in range(env.n_steps):
         env.step(rng, None)
-        got.append(np.abs(env.extra[:, :, 3]).mean())
-    np.testing.assert_allclose(m["trace_cross_track"], got, rtol=0, atol=1e-12)
+        gamma.append(env.sim.gamma.mean())
+        cross.append(np.abs(env.extra[:, :, 3]).mean())
+    assert len(m["trace_gamma"]) == env.n_steps
+    np.testing.assert_allclose(m["trace_gamma"], gamma, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(m["trace_cross_track"], cross, rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match="seeds: need at least one"):
         seeded_batch(sc, [])
 
