@@ -85,3 +85,43 @@ def test_the_same_law_ahead_along_the_path_has_a_steady_state_excess_on_mixed_v0
     ex_behind = behind["ss_abs_cross_track_m"] - ref["ss_abs_cross_track_m"]
     assert 2e-5 < ex_ahead < 5e-5  # measured +3.3e-5 m (lead +2.31 m)
     assert ex_behind < -1e-5  # measured -2.1e-5 m (lead -2.36 m)
+
+
+def test_ss_excess_paired_error_matches_the_committed_suite_report():
+    """``ss_excess_plot.paired_mm``: on the shipped agent's committed heldout_v2 report the
+    largest excess (the summary key) is the mean of the paired per-seed differences on its
+    axis, and its standard error is the sample std / √n of the same differences; a
+    hand-built report with one failed seed pairs only the seeds both policies survived."""
+    from conftest import load_script
+
+    mod = load_script(ROOT / "agents/generalist/scripts/ss_excess_plot.py")
+    rep = json.loads((ROOT / "agents/generalist/eval_heldout_v2.json").read_text())
+    ex, pr = mod.excess_mm(rep), mod.paired_mm(rep)
+    worst = max(ex, key=ex.get)
+    assert ex[worst] / 1000 == pytest.approx(rep["summary"]["max_disturbed_ss_excess_m"], abs=1e-12)
+    se, pos, n, ax = pr[worst]
+    P = rep["scenarios"][worst]["policies"]
+    key = f"ss_abs_{mod.AXES[ax]}_per_seed"
+    d = np.subtract(P["residual"][key], P["analytic_tuned"][key])
+    assert n == d.size and pos == int((d > 0).sum())
+    assert d.mean() * 1000 == pytest.approx(ex[worst], rel=1e-9)
+    assert se == pytest.approx(1000 * d.std(ddof=1) / np.sqrt(d.size), rel=1e-12)
+
+    pol = {
+        "residual": {
+            "ss_abs_cross_track_m": 2.0,
+            "ss_abs_vertical_m": 0.0,
+            "ss_abs_cross_track_per_seed": [1.0, 3.0, None, 2.0],
+            "ss_abs_vertical_per_seed": [0.0, 0.0, None, 0.0],
+        },
+        "analytic_tuned": {
+            "ss_abs_cross_track_m": 1.0,
+            "ss_abs_vertical_m": 0.0,
+            "ss_abs_cross_track_per_seed": [1.0, 1.0, 5.0, 1.0],
+            "ss_abs_vertical_per_seed": [0.0, 0.0, 0.0, 0.0],
+        },
+    }
+    toy = {"scenarios": {"s": {"kind": "disturbed", "policies": pol}}}
+    se, pos, n, ax = mod.paired_mm(toy)["s"]
+    assert (pos, n, mod.AXES[ax]) == (2, 3, "cross_track")
+    assert se == pytest.approx(1000 * np.std([0.0, 2.0, 1.0], ddof=1) / np.sqrt(3))
