@@ -45,6 +45,7 @@ def test_it_is_one_policy_on_the_ensembles_law_and_gate():
     assert all(90_000 <= s <= 99_999 for r in rep["rounds"] for s in r["draws"])
 
 
+@pytest.mark.jit_only  # the rule's noisy-draw term samples ~160 draws: ~4 s each uncompiled
 def test_committed_selection_passes_r19d_against_the_ensemble():
     import sys
 
