@@ -31,12 +31,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from uuv_marl.cli_types import nonneg_float, positive_float
+from uuv_marl.cli_types import nonneg_float, nonneg_int, positive_float
 from uuv_marl.errors import CLIError, UUVMarlError
 
 __all__ = ["CLIError", "Command", "COMMANDS", "register_command", "build_parser", "main"]
@@ -61,7 +62,11 @@ COMMANDS: list[Command] = [
         "run the analytic controller on a scenario; write metrics.json and Figs. 3-9",
         "uuv_marl.cli:add_baseline_parser",
     ),
-    Command("scenarios", "list the bundled scenarios", "uuv_marl.cli:add_scenarios_parser"),
+    Command(
+        "scenarios",
+        "list the bundled scenarios, scenario distributions and evaluation suites",
+        "uuv_marl.cli:add_scenarios_parser",
+    ),
     Command(
         "generate",
         "draw a scenario from a scenario distribution (mixed_v0) and write it as TOML",
@@ -72,7 +77,11 @@ COMMANDS: list[Command] = [
         "print a scenario as resolved (validated, defaults filled in) TOML",
         "uuv_marl.cli:add_show_scenario_parser",
     ),
-    Command("train", "train a residual RL agent (SB3 PPO/SAC)", "uuv_marl.rl.train_cli:add_parser"),
+    Command(
+        "train",
+        "train a residual RL agent (SB3 PPO/SAC, or PPO on Ray RLlib with --backend rllib)",
+        "uuv_marl.rl.train_cli:add_parser",
+    ),
     Command(
         "evaluate",
         "compare the analytic law, its tuned variant and RL agents on the same seeds",
@@ -81,7 +90,7 @@ COMMANDS: list[Command] = [
     Command(
         "ensemble",
         "combine gated residual agents (train --distribution) into one averaged agent",
-        "uuv_marl.rl.gated:add_parser",
+        "uuv_marl.rl.train_cli:add_ensemble_parser",
     ),
     Command(
         "tune", "search the analytic law's gains on training seeds", "uuv_marl.rl.tune:add_parser"
@@ -115,6 +124,17 @@ def _load_target(target: str) -> Callable[..., argparse.ArgumentParser]:
     mod_name, _, fn_name = target.partition(":")
     module = importlib.import_module(mod_name)
     return getattr(module, fn_name)
+
+
+#: ``literal`` (reStructuredText) or `code` (Markdown) -> literal: module docstrings double
+#: as --help text
+_MARKUP = re.compile(r"``([^`]+)``|`([^`\n]+)`")
+
+
+def _plain_text(text: str | None) -> str | None:
+    """``text`` without reStructuredText / Markdown literal markup (``--help`` is plain
+    text)."""
+    return None if text is None else _MARKUP.sub(lambda m: m.group(1) or m.group(2), text)
 
 
 def _selected(argv: Sequence[str]) -> str | None:
@@ -171,7 +191,11 @@ def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
                     f"command {cmd.name!r} is unavailable: {exc} "
                     "(optional dependencies: pip install 'uuv-marl[rl]')"
                 ) from exc
-            add(sub)
+            cp = add(sub)
+            cp = cp if isinstance(cp, argparse.ArgumentParser) else sub.choices.get(cmd.name)
+            if cp is not None:  # no RST markup in --help (descriptions reuse docstrings)
+                cp.description = _plain_text(cp.description)
+                cp.epilog = _plain_text(cp.epilog)
         else:
             sub.add_parser(cmd.name, help=cmd.help, add_help=False)
     return parser
@@ -210,8 +234,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 def add_scenarios_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "scenarios",
-        help="list the bundled scenarios",
-        description="List the bundled scenarios (envs/*.toml) with one-line descriptions.",
+        help="list the bundled scenarios, scenario distributions and evaluation suites",
+        description=(
+            "List what the bundled envs/ directory holds, in three sections with one-line "
+            "descriptions: the scenarios (envs/*.toml: --scenario NAME of baseline, train, "
+            "evaluate, tune, render), the scenario distributions (envs/*.toml with a "
+            "[distribution] table: generate, train, tune --distribution NAME, evaluate "
+            "--selection NAME) and the evaluation suites (envs/suites/*.toml: evaluate "
+            "--suite NAME)."
+        ),
         epilog="example:\n  uuv-marl scenarios\n",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -224,21 +255,79 @@ def _one_line(text: str, width: int = 100) -> str:
     return text if len(text) <= width else text[: width - 1] + "…"
 
 
-def _run_scenarios(args: argparse.Namespace) -> int:
+def _suite_rows() -> list[tuple[str, str]]:
+    """(name, description) of the bundled evaluation suites (``envs/suites/*.toml``), read
+    from their ``[suite]`` table (the suite loader lives in ``uuv_marl.rl.suite``)."""
+    from .scenario import _scenario_dirs, tomllib
+
+    files: dict[str, Any] = {}
+    for d in _scenario_dirs():
+        for f in sorted((d / "suites").glob("*.toml")):
+            files.setdefault(f.stem, f)
+    rows = []
+    for name, f in sorted(files.items()):
+        try:
+            with open(f, "rb") as fh:
+                desc = str(tomllib.load(fh)["suite"].get("description", ""))
+        except Exception as exc:  # a broken file should not hide the others
+            desc = f"(invalid: {_one_line(str(exc), 80)})"
+        rows.append((name, desc))
+    return rows
+
+
+def _scenario_rows() -> list[tuple[str, str]]:
     from .scenario import list_scenarios, load_scenario
 
-    names = list_scenarios()
-    if not names:
-        print("no bundled scenarios found")
-        return 0
-    w = max(len(n) for n in names)
-    for name in names:
+    rows = []
+    for name in list_scenarios():
         try:
             sc = load_scenario(name)
             desc = f"{sc.n_vehicles} UUVs, {sc.duration:g} s. {sc.description}"
         except Exception as exc:  # a broken file should not hide the others
             desc = f"(invalid: {_one_line(str(exc), 80)})"
-        print(f"{name:<{w}}  {_one_line(desc)}")
+        rows.append((name, desc))
+    return rows
+
+
+def _distribution_rows() -> list[tuple[str, str]]:
+    from .distribution import list_distributions, load_distribution
+
+    rows = []
+    for name in list_distributions():
+        try:
+            dist = load_distribution(name)
+            lo, hi = (int(x) for x in dist.ranges["n_vehicles"])
+            desc = f"{lo}-{hi} UUVs per draw. {dist.description}"
+        except Exception as exc:  # a broken file should not hide the others
+            desc = f"(invalid: {_one_line(str(exc), 80)})"
+        rows.append((name, desc))
+    return rows
+
+
+def _run_scenarios(args: argparse.Namespace) -> int:
+    sections = [
+        ("scenarios (--scenario NAME)", _scenario_rows()),
+        (
+            "scenario distributions (generate/train/tune --distribution NAME, "
+            "evaluate --selection NAME)",
+            _distribution_rows(),
+        ),
+        ("evaluation suites (evaluate --suite NAME)", _suite_rows()),
+    ]
+    if not any(rows for _, rows in sections):
+        print("no bundled scenarios found")
+        return 0
+    w = max(len(n) for _, rows in sections for n, _ in rows)
+    first = True
+    for title, rows in sections:
+        if not rows:
+            continue
+        if not first:
+            print()
+        first = False
+        print(f"{title}:")
+        for name, desc in rows:
+            print(f"{name:<{w}}  {_one_line(desc)}")
     return 0
 
 
@@ -259,7 +348,13 @@ def add_show_scenario_parser(subparsers: Any) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("name", metavar="NAME", help="bundled scenario name or path to a .toml file")
-    p.add_argument("--noise", action="store_true", help="enable sensor noise before printing")
+    p.add_argument(
+        "--noise",
+        action="store_true",
+        help="enable sensor noise before printing; the name gets the suffix _noise "
+        "(paper_v0 -> paper_v0_noise, the name baseline --noise gives its output "
+        "directory), unless the scenario has noise on already",
+    )
     p.set_defaults(handler=_run_show_scenario)
     return p
 
@@ -268,8 +363,10 @@ def _run_show_scenario(args: argparse.Namespace) -> int:
     from .scenario import load_scenario, scenario_to_dict, toml_dumps
 
     sc = load_scenario(args.name)
-    if args.noise:
-        sc = sc.replace(**{"disturbances.noise.enabled": True})
+    if args.noise and not sc.disturbances.noise.enabled:
+        # a modified scenario gets its own name: results/<name>_..., tuned/<name>.json and
+        # the hyperparameter blocks are keyed by it
+        sc = sc.replace(**{"disturbances.noise.enabled": True, "name": f"{sc.name}_noise"})
     sys.stdout.write(toml_dumps(scenario_to_dict(sc)))
     return 0
 
@@ -283,6 +380,9 @@ outputs (in --out, default results/<scenario>[_noise]_<controller>):
   fig3_trajectories.png ... fig8_controls.png   the paper's Figs. 3-8
   fig9_compare.png, compare_metrics.json         with --compare (noisy paper vs noisy PID)
 
+exit status: 0 done; 1 the run was aborted (a vehicle diverged; the outputs are still
+written and metrics.json records abort_time_s and abort_reason); 2 bad input
+
 examples:
   uuv-marl baseline --scenario paper_v0
   uuv-marl baseline --scenario paper_v0 --noise
@@ -290,6 +390,10 @@ examples:
   uuv-marl baseline --scenario paper_v0 --compare          # also Fig. 9
   uuv-marl baseline --scenario ./my.toml --duration 60 --no-progress
 """
+
+
+#: default start of the steady-state window of ``baseline``, s
+DEFAULT_T_SS = 150.0
 
 
 def add_baseline_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -330,9 +434,11 @@ def add_baseline_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--t-ss",
         type=nonneg_float,
-        default=150.0,
+        default=None,
         metavar="S",
-        help="start of the steady-state window for the metrics, s (default: 150)",
+        help=f"start of the steady-state window for the metrics, s, in [0, duration) "
+        f"(default: {DEFAULT_T_SS:g}; a run of at most {DEFAULT_T_SS:g} s warns that its "
+        "steady-state metrics are empty)",
     )
     p.add_argument(
         "--duration",
@@ -341,7 +447,9 @@ def add_baseline_parser(subparsers: Any) -> argparse.ArgumentParser:
         metavar="S",
         help="override the scenario duration, s",
     )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    p.add_argument(
+        "--seed", type=nonneg_int, default=0, help="random seed, an integer >= 0 (default: 0)"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-figures", action="store_true", help="write metrics only")
     p.set_defaults(handler=_run_baseline)
@@ -404,6 +512,7 @@ def _run_baseline(args: argparse.Namespace) -> int:
     noisy = base.replace(**{"disturbances.noise.enabled": True})
     sc = noisy if args.noise else base
     noise_tag = "_noise" if args.noise and not base.disturbances.noise.enabled else ""
+    t_ss = _check_t_ss(args.t_ss, sc)
 
     out = args.out or os.path.join("results", f"{sc.name}{noise_tag}_{args.controller}")
     os.makedirs(out, exist_ok=True)
@@ -414,7 +523,7 @@ def _run_baseline(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     traj = _run_one(sc, args.controller, args)
-    m = compute_metrics(traj, t_ss=args.t_ss)
+    m = compute_metrics(traj, t_ss=t_ss)
     m["noise"] = bool(sc.disturbances.noise.enabled)
     m["seed"] = int(args.seed)
     written = [write_metrics(m, os.path.join(out, "metrics.json"))]
@@ -435,7 +544,7 @@ def _run_baseline(args: argparse.Namespace) -> int:
                 runs[ctrl] = _run_one(noisy, ctrl, args)
         cmp = {}
         for ctrl, tr in runs.items():
-            cm = compute_metrics(tr, t_ss=args.t_ss)
+            cm = compute_metrics(tr, t_ss=t_ss)
             cm["noise"] = True
             cm["seed"] = int(args.seed)
             cmp[ctrl] = cm
@@ -461,7 +570,36 @@ def _run_baseline(args: argparse.Namespace) -> int:
                 + ("  (aborted)" if cm.get("aborted") else "")
             )
     print(f"wrote {len(written)} files to {out}")
+    if m.get("aborted"):
+        print(
+            f"{PROG}: run aborted at t = {_fmt(m.get('abort_time_s'), 'g')} s: "
+            f"{m.get('abort_reason')} (outputs written to {out}; exit status 1)",
+            file=sys.stderr,
+        )
+        return 1
     return 0
+
+
+def _check_t_ss(t_ss: float | None, sc: Any) -> float:
+    """The steady-state start of ``baseline``: ``--t-ss`` must lie in [0, duration) of the
+    run (else CLIError naming the range); the default (:data:`DEFAULT_T_SS`) on a shorter
+    run only warns, since ``--duration 60`` is a valid quick look."""
+    dur = float(sc.duration)
+    if t_ss is None:
+        if DEFAULT_T_SS >= dur:
+            print(
+                f"{PROG}: warning: the run ends at {dur:g} s, not after the start of the "
+                f"steady-state window (default --t-ss {DEFAULT_T_SS:g} s): its steady-state "
+                f"metrics are empty (or the last sample only); give --t-ss S with "
+                f"0 <= S < {dur:g}",
+                file=sys.stderr,
+            )
+        return DEFAULT_T_SS
+    if not t_ss < dur:
+        raise CLIError(
+            f"--t-ss must be in [0, {dur:g}) s for {sc.name} (the run's duration), got {t_ss:g}"
+        )
+    return float(t_ss)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -282,6 +282,13 @@ def load_distribution(name_or_path: str | os.PathLike[str]) -> Distribution:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise DistributionError("", f"{path}: invalid TOML: {exc}") from exc
+    if DISTRIBUTION_MARKER not in data and ("vehicles" in data or "sim" in data):
+        name = os.fspath(name_or_path)
+        raise DistributionError(
+            "distribution",
+            f"{name} is a scenario, not a scenario distribution; use it with --scenario "
+            f"{name}, or give a distribution (bundled: {', '.join(list_distributions())})",
+        )
     return distribution_from_dict(data, source=str(path))
 
 
@@ -588,7 +595,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="distribution name or file (default: mixed_v0)")  # fmt: skip
     p.add_argument("--seed", type=nonneg_int, required=True, help="draw index, an integer >= 0")
     p.add_argument("--n-vehicles", type=int, default=None, metavar="N",
-                   help="force the number of vehicles (within the distribution's range)")  # fmt: skip
+                   help="force the number of vehicles (within the distribution's range); the "
+                   "name gets the suffix _n<N> (mixed_v0_s123_n4), since the draw differs "
+                   "from the unforced one")  # fmt: skip
     p.add_argument("--out", default=None, metavar="FILE", help="output .toml (default: stdout)")
     p.set_defaults(handler=_run)
     return p
@@ -599,6 +608,8 @@ def _run(args: argparse.Namespace) -> int:
 
     dist = load_distribution(args.distribution)
     sc = dist.sample(args.seed, n_vehicles=args.n_vehicles)
+    if args.n_vehicles is not None:  # unforced names stay <name>_s<seed> (reports key on them)
+        sc = sc.replace(name=f"{sc.name}_n{args.n_vehicles}")
     if args.out is None:
         sys.stdout.write(toml_dumps(scenario_to_dict(sc)))
         return 0

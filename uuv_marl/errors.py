@@ -6,7 +6,12 @@
     ├── ScenarioError (also a ValueError)   invalid scenario; ``field`` = dotted path
     │   ├── PathSpecError                    invalid path specification
     │   └── GraphError                       invalid communication graph
+    ├── ConfigError (also a ValueError)     invalid training/agent configuration
+    │                                        (hyperparameter overrides, gate settings)
     └── CLIError                             bad command-line input (exit status 2)
+
+The CLI (:func:`uuv_marl.cli.main`) reports every ``UUVMarlError`` as a one-line
+``uuv-marl: error: ...`` with exit status 2.
 
 The old import locations keep working: ``uuv_marl.scenario.ScenarioError``,
 ``uuv_marl.paths.PathSpecError``, ``uuv_marl.graph.GraphError`` and
@@ -15,7 +20,14 @@ The old import locations keep working: ``uuv_marl.scenario.ScenarioError``,
 
 from __future__ import annotations
 
-__all__ = ["UUVMarlError", "ScenarioError", "PathSpecError", "GraphError", "CLIError"]
+__all__ = [
+    "UUVMarlError",
+    "ScenarioError",
+    "PathSpecError",
+    "GraphError",
+    "ConfigError",
+    "CLIError",
+]
 
 
 class UUVMarlError(Exception):
@@ -43,6 +55,13 @@ class PathSpecError(ScenarioError):
 class GraphError(ScenarioError):
     """Invalid communication graph; ``field`` is ``adjacency`` (or
     ``coordination.adjacency`` / ``coordination.neighbours`` when raised at load)."""
+
+
+class ConfigError(UUVMarlError, ValueError):
+    """Invalid training or agent configuration: an unknown or out-of-range hyperparameter
+    (``train --set KEY=VALUE``, a hyperparameter file's block) or gate setting
+    (``ensemble --gate``).  The message names the key and the allowed keys or range.  A
+    ValueError too, so code that caught the plain ValueError keeps working."""
 
 
 class CLIError(UUVMarlError):

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from uuv_marl.cli_types import float_range, nonneg_float, positive_float
+from uuv_marl.cli_types import float_range, nonneg_float, nonneg_int, positive_float
 from uuv_marl.envs.video_writer import MAX_FPS, SUFFIXES, VideoWriter, mp4_available
 
 __all__ = ["VideoWriter", "mp4_available", "render_episode", "add_parser"]
@@ -220,10 +220,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--seed",
-        type=int,
+        type=nonneg_int,
         default=0,
         metavar="K",
-        help="episode seed, as in `uuv-marl evaluate --seed0 K` (default: 0)",
+        help="episode seed, an integer >= 0, as in uuv-marl evaluate --seed0 K (default: 0)",
     )
     p.add_argument(
         "--seconds",

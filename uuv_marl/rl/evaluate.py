@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from uuv_marl.cli_types import positive_float, positive_int
+from uuv_marl.cli_types import nonneg_int, positive_float, positive_int
 from uuv_marl.rl.episodes import (  # noqa: F401  (re-exported)
     METRIC_KEYS,
     SAT_TOL,
@@ -372,8 +372,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=positive_int, default=None,
                    help="episodes (default 20; suite: the suite's value, per stochastic "
                    "scenario)")  # fmt: skip
-    p.add_argument("--seed0", type=int, default=None,
-                   help="first episode seed (default 1000; suite: the suite's value)")  # fmt: skip
+    p.add_argument("--seed0", type=nonneg_int, default=None,
+                   help="first episode seed, an integer >= 0 (default 1000; suite: the suite's "
+                   "value; --selection: 10000)")  # fmt: skip
     p.add_argument("--json", metavar="OUT", default=None, help="output JSON path")
     p.add_argument("--direct-agent", metavar="PATH", default=None, help="direct-mode agent")
     p.add_argument("--tuned", metavar="FILE", default=None,
@@ -381,8 +382,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    "the suite's file; --selection: the law the score compares with, "
                    "default the agent's own base gains)")  # fmt: skip
     p.add_argument("--duration", type=positive_float, default=None, help="override duration, s")
-    p.add_argument("--no-plots", action="store_true")
-    p.add_argument("--no-progress", action="store_true", help="suite: no progress bar")
+    p.add_argument("--no-plots", action="store_true", help="no PNG plots beside --json")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (--suite: per scenario; --selection: per draw)")  # fmt: skip
     p.set_defaults(handler=_run)
     return p
 
@@ -483,6 +485,7 @@ def _run_selection(args: argparse.Namespace) -> int:
             n_draws=args.draws or S.DEFAULT_DRAWS,
             episode_seeds=tuple(range(seed0, seed0 + n_ep)),
             reference=reference,
+            progress=not args.no_progress,
         )
     except ValueError as exc:
         raise CLIError(str(exc)) from exc

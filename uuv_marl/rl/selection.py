@@ -37,10 +37,15 @@ def selection_set(distribution, scenarios, n_select: int, seed_ranges) -> list[t
     return [(sc, None) for sc in scenarios]
 
 
-def selection_baselines(sel, episode_seeds: Sequence[int], base_gains: dict | None):
+def selection_baselines(
+    sel,
+    episode_seeds: Sequence[int],
+    base_gains: dict | None,
+    on_draw: Callable[[], Any] | None = None,
+):
     """(gains, base, analytic) per selection draw: the base gains for the draw (None =
     the scenario's own), and the ``run_episodes`` reports of the base law and of the
-    paper-gain law."""
+    paper-gain law.  ``on_draw()`` is called after each draw (a progress bar)."""
     from uuv_marl.rl.episodes import run_episodes
     from uuv_marl.rl.tune import gains_from_json
 
@@ -50,6 +55,8 @@ def selection_baselines(sel, episode_seeds: Sequence[int], base_gains: dict | No
         gains.append(g)
         base.append(run_episodes(sc, list(episode_seeds), None, gains=g))
         analytic.append(run_episodes(sc, list(episode_seeds), None))
+        if on_draw is not None:
+            on_draw()
     return gains, base, analytic
 
 
@@ -66,12 +73,14 @@ def selection_score(
     base,
     analytic,
     alpha: float = 1.0,
+    on_draw: Callable[[], Any] | None = None,
 ) -> dict:
     """Score a residual policy on the selection draws (module doc).  ``policy_for()``
     returns the policy for one draw (a fresh or reset stateful policy).  Returns the
     record training logs: ``cost_vs_base`` (the score), ``cost_vs_analytic``,
     ``worst_cost_vs_base``, ``max_failure_rate_excess``, ``max_ss_abs_m``,
-    ``max_ss_excess_m``, ``eval_wall_s`` and ``per_scenario``."""
+    ``max_ss_excess_m``, ``eval_wall_s`` and ``per_scenario``.  ``on_draw()`` is called after
+    each draw (a progress bar)."""
     from uuv_marl.rl.episodes import run_episodes
 
     t0 = time.time()
@@ -93,6 +102,8 @@ def selection_score(
                 "base_ss_abs_z1_m": _nan(b["ss_abs_vertical_m"]),
             }
         )
+        if on_draw is not None:
+            on_draw()
     rel = [p["mean_cost"] / p["base_cost"] - 1.0 for p in per]
     ss = [[p["ss_abs_y1_m"], p["ss_abs_z1_m"]] for p in per]
     ss_exc = [
@@ -122,13 +133,16 @@ def score_agent(
     n_draws: int = DEFAULT_DRAWS,
     episode_seeds: Sequence[int] = DEFAULT_EPISODE_SEEDS,
     reference: dict | None = None,
+    progress: bool = False,
 ) -> dict:
     """Score ``agent`` = ``uuv_marl.rl.evaluate.load_agent(DIR)`` (a gated residual agent or
     an ensemble, with its own base gains) on the first ``n_draws`` selection draws of
     ``distribution``, as training does; the record of :func:`selection_score` plus what was
     scored.  ``reference``: the gains (a ``tune`` JSON dict) of the law the score compares
     with (``base_cost`` etc.; default: the agent's own base gains), so that agents on
-    different base laws can be scored against one law; the agent always runs on its own."""
+    different base laws can be scored against one law; the agent always runs on its own.
+    ``progress``: a progress bar per phase (the base laws, then the agent), one step per
+    draw, on stderr."""
     from uuv_marl.distribution import SEED_RANGES, load_distribution
     from uuv_marl.rl.tune import gains_from_json
 
@@ -138,12 +152,22 @@ def score_agent(
                          "(uuv-marl train --distribution / ensemble)")  # fmt: skip
     dist = load_distribution(distribution)
     sel = selection_set(dist, None, n_draws, SEED_RANGES)
-    gains, base, analytic = selection_baselines(
-        sel, episode_seeds, info["base_gains"] if reference is None else reference
-    )
+    from tqdm.auto import tqdm
+
+    def bar(what: str):
+        return tqdm(total=len(sel), desc=f"selection {dist.name}: {what}", unit="draw",
+                    disable=not progress)  # fmt: skip
+
+    with bar("base laws") as b:
+        gains, base, analytic = selection_baselines(
+            sel, episode_seeds, info["base_gains"] if reference is None else reference, b.update
+        )
     if reference is not None:
         gains = [gains_from_json(sc, info["base_gains"]) for sc, _ in sel]
-    rec = selection_score(lambda: pol, sel, episode_seeds, gains, base, analytic, info["alpha"])
+    with bar("agent") as b:
+        rec = selection_score(
+            lambda: pol, sel, episode_seeds, gains, base, analytic, info["alpha"], b.update
+        )
     lo = SEED_RANGES["select"][0]
     rec.update(
         distribution=dist.name,

@@ -1,4 +1,4 @@
-"""``uuv-marl train``: the command line of the trainers.
+"""The ``uuv-marl train`` command line (and ``uuv-marl ensemble``'s checks).
 
 ``--scenario`` trains an SB3 residual agent on one scenario (:func:`uuv_marl.rl.train.train`),
 ``--distribution`` / ``--scenarios`` the gated generalist (:mod:`uuv_marl.rl.train_mixed`),
@@ -9,6 +9,7 @@ trainers so that they import each other in one direction only.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import shlex
 import sys
@@ -38,7 +39,7 @@ examples:
   uuv-marl train --backend rllib --scenario paper_disturbed_v0 --timesteps 1000000 \\
       --out agents/rllib_ppo --address auto --num-env-runners 64   # on a Ray cluster
   (--backend rllib writes RLlib checkpoints in OUT/checkpoint and OUT/best_checkpoint and
-  OUT/config.json; `uuv-marl evaluate --agent OUT` loads them)
+  OUT/config.json; uuv-marl evaluate --agent OUT loads them)
   uuv-marl train --distribution mixed_v1 --out agents/generalist --seed 0   # generalist
   uuv-marl train --scenarios helix3_v0,line8_v0 --out /tmp/x --timesteps 200000 \\
       --set gate.e0_m=1.0 --set slot_vehicles='[3, 8]'
@@ -47,43 +48,112 @@ examples:
 """
 
 
+_DESCRIPTION = """\
+Train a residual RL agent on top of the analytic law (or a direct one) and write it to --out.
+One policy is shared by all vehicles.  Four modes:
+
+  --scenario NAME                 SB3 PPO or SAC on one scenario (uuv_marl.rl.train)
+  --distribution NAME | --scenarios A,B,...
+                                  one gated residual PPO policy for a scenario distribution
+                                  or a scenario list (uuv_marl.rl.train_mixed)
+  --distribution NAME --optimize  an Optuna search over its PPO hyperparameters
+  --backend rllib --scenario NAME PPO on Ray RLlib (uuv_marl.rl.rllib)
+
+Defaults marked "hyperparameter block" come from --hyperparams: its default: block, updated
+by the block named after the scenario or distribution."""
+
+
+@functools.cache
+def _bundled_default_blocks() -> tuple[tuple[str, dict], ...]:
+    """The default: blocks of the bundled ppo.yml and sac.yml (none if they cannot be read:
+    --help must work without them)."""
+    try:
+        import yaml
+
+        blocks = []
+        for algo in ("ppo", "sac"):
+            with open(AF.hyperparams_file(algo)) as f:
+                blocks.append((algo, (yaml.safe_load(f) or {}).get("default") or {}))
+        return tuple(blocks)
+    except Exception:
+        return ()
+
+
+def _bundled_defaults(key: str) -> str:
+    """``key`` of the default: blocks of the bundled hyperparameter files, for --help
+    ("ppo.yml 2000000, sac.yml 1000000"); "" if they cannot be read."""
+    return ", ".join(f"{a}.yml {b[key]}" for a, b in _bundled_default_blocks() if key in b)
+
+
+def _hp_default(key: str, extra: str = "") -> str:
+    """The help text of a default taken from the hyperparameter block."""
+    bundled = _bundled_defaults(key)
+    text = f"default: {key} of the hyperparameter block"
+    if bundled:
+        text += f"; bundled default blocks: {bundled}"
+    return text + extra
+
+
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "train",
-        help="train a residual RL agent (SB3 PPO/SAC, one policy shared by all vehicles)",
-        description=__doc__.split("\n\n")[0],
+        help="train a residual RL agent (SB3 PPO/SAC or PPO on Ray RLlib; one policy shared "
+        "by all vehicles)",
+        description=_DESCRIPTION,
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--scenario", default="paper_disturbed_v0", metavar="NAME")
-    p.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
-    p.add_argument("--timesteps", type=positive_int, default=None, help="total agent steps")
-    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--scenario", default="paper_disturbed_v0", metavar="NAME",
+                   help="bundled scenario name or path to a .toml file, for the single-scenario "
+                   "trainers (default: %(default)s)")  # fmt: skip
+    p.add_argument("--algo", choices=("ppo", "sac"), default="ppo",
+                   help="SB3 algorithm of the single-scenario trainer; --distribution, "
+                   "--optimize and --backend rllib take ppo only (default: %(default)s)")  # fmt: skip
+    p.add_argument("--timesteps", type=positive_int, default=None, metavar="N",
+                   help="total agent steps (one per vehicle per control step) ("
+                   + _hp_default("n_timesteps", "; --optimize: per trial, default 1000000; "
+                                 "--backend rllib: default 1000000") + ")")  # fmt: skip
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="agent directory to write (see outputs below)")  # fmt: skip
     p.add_argument(
         "--n-envs",
         type=positive_int,
         default=None,
-        help="batched environments B (with --distribution: slot_repeats, copies of the slot_vehicles list)",
+        metavar="B",
+        help="batched environments B; with --distribution: slot_repeats, copies of the "
+        "slot_vehicles list (" + _hp_default("n_envs", "; --distribution: its slot_repeats") + ")",
     )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--resume", metavar="CKPT", default=None, help="model zip to continue")
-    p.add_argument("--alpha", type=float, default=None, help="residual scale α")
-    p.add_argument("--mode", choices=("residual", "direct"), default=None)
-    p.add_argument("--hyperparams", metavar="FILE", default=None)
+    p.add_argument("--seed", type=nonneg_int, default=0,
+                   help="training seed, an integer >= 0: the environments' random stream and "
+                   "the network initialisation (default: %(default)s)")  # fmt: skip
+    p.add_argument("--resume", metavar="CKPT", default=None,
+                   help="model zip to continue (single-scenario SB3 trainer; default: a new "
+                   "model)")  # fmt: skip
+    p.add_argument("--alpha", type=float, default=None,
+                   help="residual scale α (" + _hp_default("alpha") + ")")  # fmt: skip
+    p.add_argument("--mode", choices=("residual", "direct"), default=None,
+                   help="residual: the policy's action is added to the analytic law's; "
+                   "direct: the policy acts alone (" + _hp_default("mode") + ")")  # fmt: skip
+    p.add_argument("--hyperparams", metavar="FILE", default=None,
+                   help="rl-zoo style YAML: a default: block and blocks named after scenarios "
+                   "or distributions (default: the bundled agents/hyperparams/<algo>.yml)")  # fmt: skip
     p.add_argument(
         "--base-gains",
         metavar="FILE",
         default=None,
-        help="residual on top of the analytic law with these gains (a `tune` JSON); "
-        "copied into OUT/base_gains.json",
+        help="residual on top of the analytic law with these gains (a tune JSON); "
+        "copied into OUT/base_gains.json (default: the paper gains; --distribution: the "
+        "distribution's bundled tuned gains)",
     )
-    p.add_argument(
-        "--duration", type=positive_float, default=None, help="override scenario duration, s"
-    )
-    p.add_argument("--eval-freq", type=nonneg_int, default=None, help="override eval_freq")
-    p.add_argument(
-        "--eval-episodes", type=positive_int, default=None, help="override eval_episodes"
-    )
+    p.add_argument("--duration", type=positive_float, default=None, metavar="S",
+                   help="override the scenario duration, s (default: the scenario's)")  # fmt: skip
+    p.add_argument("--eval-freq", type=nonneg_int, default=None, metavar="N",
+                   help="evaluate the policy every N agent steps (env steps summed over "
+                   "vehicles and batched environments; 0: only at the end) ("
+                   + _hp_default("eval_freq") + ")")  # fmt: skip
+    p.add_argument("--eval-episodes", type=positive_int, default=None, metavar="E",
+                   help="episodes per evaluation (held-out seeds eval_seed0 ...) ("
+                   + _hp_default("eval_episodes") + ")")  # fmt: skip
     p.add_argument(
         "--distribution",
         metavar="NAME",
@@ -105,12 +175,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="append",
         default=[],
         help="override a hyperparameter (YAML value; dotted keys for nested ones, e.g. "
-        "gate.e0_m=1.0); repeatable. With --distribution: the keys of the hyperparameter "
-        "block; with --backend rllib: lr, lr_final (default 0: linear decay), "
-        "reward_norm (default true: SB3's reward normaliser), reward_clip (default 100), "
-        "obs_norm, ... (uuv_marl.rl.rllib.DEFAULTS)",
+        "gate.e0_m=1.0); repeatable. With --distribution/--scenarios/--optimize: a key of "
+        "the hyperparameter block (the project keys, the mixed-training keys such as gate, "
+        "slot_vehicles, select_scenarios, or a PPO argument; an unknown key is refused "
+        "before anything is written); with --backend rllib: lr, lr_final (default 0: linear "
+        "decay), reward_norm (default true: SB3's reward normaliser), reward_clip (default "
+        "100), obs_norm, ... (uuv_marl.rl.rllib.DEFAULTS)",
     )
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     o = p.add_argument_group(
         "hyperparameter search (--distribution D --optimize)",
         "Optuna TPE over the PPO hyperparameters of the gated generalist; each trial "
@@ -119,18 +191,20 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     o.add_argument("--optimize", action="store_true",
                    help="search hyperparameters instead of training one agent")  # fmt: skip
-    o.add_argument("--trials", type=positive_int, default=8,
-                   help="trials to add to the study (default 8; the same --out resumes)")  # fmt: skip
+    o.add_argument("--trials", type=positive_int, default=None, metavar="K",
+                   help=f"trials to add to the study (default {DEFAULT_TRIALS}; the same --out "
+                   "resumes)")  # fmt: skip
     g = p.add_argument_group(
         "RLlib backend (--backend rllib; needs pip install 'uuv-marl[rllib]')",
         "PPO on Ray RLlib's new API stack; see uuv_marl.rl.rllib",
     )
-    g.add_argument("--backend", choices=("sb3", "rllib"), default="sb3", help="default sb3")
+    g.add_argument("--backend", choices=("sb3", "rllib"), default="sb3",
+                   help="training library (default: %(default)s)")  # fmt: skip
     g.add_argument("--address", metavar="ADDR", default=None,
                    help="join this Ray cluster ('auto' or host:port); default: a local Ray "
                    "on 127.0.0.1, shut down at the end")  # fmt: skip
-    g.add_argument("--num-env-runners", type=nonneg_int, default=0, metavar="K",
-                   help="remote env runners (0: sample in the driver)")  # fmt: skip
+    g.add_argument("--num-env-runners", type=nonneg_int, default=None, metavar="K",
+                   help="remote env runners (0: sample in the driver; default 0)")  # fmt: skip
     g.add_argument("--per-agent-policies", action="store_true",
                    help="one policy per vehicle (RLlib multi-agent over the PettingZoo env) "
                    "instead of one shared policy over the batched vector env")  # fmt: skip
@@ -138,9 +212,32 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
+#: default of ``--trials`` (``--optimize``)
+DEFAULT_TRIALS = 8
+
+
+def _check_mode_flags(args: argparse.Namespace) -> None:
+    """Refuse flags that the selected mode would silently ignore."""
+    from uuv_marl.errors import CLIError
+
+    if args.backend != "rllib":
+        given = [f for f, v in (("--address", args.address is not None),
+                                ("--num-env-runners", args.num_env_runners is not None),
+                                ("--per-agent-policies", args.per_agent_policies)) if v]  # fmt: skip
+        if given:
+            raise CLIError(f"{', '.join(given)}: only with --backend rllib")
+    if args.trials is not None and not args.optimize:
+        raise CLIError("--trials: only with --optimize (the hyperparameter search)")
+
+
 def _run(args: argparse.Namespace) -> int:
     from uuv_marl.errors import CLIError
 
+    _check_mode_flags(args)
+    if args.num_env_runners is None:
+        args.num_env_runners = 0
+    if args.trials is None:
+        args.trials = DEFAULT_TRIALS
     if args.backend == "rllib":
         if args.distribution or args.scenarios:
             raise CLIError(
@@ -205,6 +302,7 @@ def _run_mixed(args: argparse.Namespace) -> int:
     sets = parse_sets(args.set)
     if args.n_envs is not None:
         sets["slot_repeats"] = args.n_envs
+    _check_sets(sets, args.hyperparams, args.distribution)  # train_mixed checks again
     cmd = "uuv-marl " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     cfg = train_mixed(
         distribution=args.distribution,
@@ -233,9 +331,13 @@ def _run_optimize(args: argparse.Namespace) -> int:
 
     if not args.distribution:
         raise CLIError("--optimize needs --distribution NAME")
+    from uuv_marl.distribution import load_distribution
+
+    load_distribution(args.distribution)  # a bad name fails before OUT is written
     sets = parse_sets(args.set)
     if args.n_envs is not None:
         sets["slot_repeats"] = args.n_envs
+    _check_sets(sets, args.hyperparams, args.distribution)  # before the study is created
     try:
         res = optimize(
             args.distribution,
@@ -259,6 +361,19 @@ def _run_optimize(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_sets(sets: dict, hyperparams: str | None, distribution: str | None) -> None:
+    """``--set`` of mixed training / --optimize, checked before anything is written: the
+    hyperparameter block with the overrides must have known keys and a valid gate
+    (:func:`uuv_marl.rl.train_mixed.check_hyperparams`; ConfigError naming the key)."""
+    from uuv_marl.rl.train_mixed import check_hyperparams, merge_overrides
+
+    hp_path = str(hyperparams or AF.hyperparams_file("ppo"))
+    if not os.path.exists(hp_path):
+        raise FileNotFoundError(f"--hyperparams: file not found: {hp_path}")
+    hp = merge_overrides(load_hyperparams(hp_path, distribution or "mixed_v0"), sets)
+    check_hyperparams(hp, sets, hp_path)
+
+
 def _hp_with(args, scenario) -> str:
     """A temporary hyperparameter file with the CLI eval overrides applied."""
     import tempfile
@@ -276,3 +391,106 @@ def _hp_with(args, scenario) -> str:
     with os.fdopen(fd, "w") as f:
         yaml.safe_dump({"default": hp}, f)
     return path
+
+
+# ---------------------------------------------------------------------------------------
+# uuv-marl ensemble: the parser of uuv_marl.rl.gated, with its input checked before anything
+# is written and a failed run's output removed
+# ---------------------------------------------------------------------------------------
+def add_ensemble_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """``uuv-marl ensemble``: :func:`uuv_marl.rl.gated.add_parser` with the handler
+    :func:`_run_ensemble`."""
+    from uuv_marl.rl import gated
+
+    p = gated.add_parser(subparsers)
+    p.set_defaults(handler=_run_ensemble)
+    return p
+
+
+def _check_ensemble(args: argparse.Namespace) -> dict:
+    """The ``--gate`` overrides of ``ensemble``, checked against every member before anything
+    is written: each member is a gated agent directory, each key a gate setting that may
+    change after training (:data:`uuv_marl.rl.gated.OUTPUT_STAGE_KEYS`), the values valid in
+    every member's gate.  CLIError naming the member or key and the allowed keys."""
+    import json
+
+    from uuv_marl.errors import CLIError
+    from uuv_marl.rl import gated
+
+    allowed = ", ".join(gated.OUTPUT_STAGE_KEYS)
+    configs = []
+    for m in args.members:
+        cfg_file = os.path.join(m, AF.CONFIG)
+        if not os.path.isfile(cfg_file):
+            raise CLIError(f"{m}: not an agent directory (no config.json)")
+        try:
+            with open(cfg_file) as f:
+                c = json.load(f)
+        except (OSError, ValueError) as exc:
+            raise CLIError(f"{cfg_file}: not a readable agent config ({exc})") from exc
+        if (c.get("agent") or {}).get("kind") != gated.AGENT_KIND:
+            raise CLIError(f"{m}: not a gated residual agent (train --distribution); "
+                           "ensemble members must be")  # fmt: skip
+        configs.append((m, c))
+    gate = parse_sets(args.gate, "--gate")  # values are checked by GateConfig.from_dict
+    fields = set(gated.GateConfig.__dataclass_fields__) - {"kind"}
+    for k in gate:
+        if k not in fields:
+            raise CLIError(f"--gate {k}: unknown gate setting {k!r}; allowed: {allowed}")
+        if k not in gated.OUTPUT_STAGE_KEYS:
+            raise CLIError(
+                f"--gate {k}: cannot be changed after training (it changes the policy's "
+                f"input); allowed: {allowed}"
+            )
+    if gate:
+        for m, c in configs:
+            try:
+                gated.GateConfig.from_dict({**c["agent"], **gate})
+            except ValueError as exc:
+                raise CLIError(f"--gate: {exc} (member {m})") from exc
+    if args.base_gains is not None and not os.path.isfile(args.base_gains):
+        raise CLIError(f"--base-gains: file not found: {args.base_gains}")
+    return gate
+
+
+def _created_root(path: str) -> str | None:
+    """The outermost directory that ``os.makedirs(path)`` would create (None if ``path``
+    exists)."""
+    path = os.path.abspath(path)
+    if os.path.exists(path):
+        return None
+    root = path
+    while not os.path.exists(os.path.dirname(root)):
+        root = os.path.dirname(root)
+    return root
+
+
+def _run_ensemble(args: argparse.Namespace) -> int:
+    import shutil
+
+    from uuv_marl.errors import CLIError
+    from uuv_marl.rl.gated import write_ensemble
+
+    gate = _check_ensemble(args)
+    new_root = _created_root(args.out)
+    before = set(os.listdir(args.out)) if new_root is None and os.path.isdir(args.out) else None
+    try:
+        cfg = write_ensemble(
+            args.out, list(args.members), gate, args.disagree_scale, args.base_gains
+        )
+    except BaseException as exc:
+        # remove what this run created; a directory that existed keeps its old entries
+        if new_root is not None:
+            shutil.rmtree(new_root, ignore_errors=True)
+        elif before is not None and os.path.isdir(args.out):
+            for name in sorted(set(os.listdir(args.out)) - before):
+                p = os.path.join(args.out, name)
+                if os.path.isdir(p) and not os.path.islink(p):
+                    shutil.rmtree(p, ignore_errors=True)
+                else:
+                    os.remove(p)
+        if isinstance(exc, ValueError):
+            raise CLIError(str(exc)) from exc
+        raise
+    print(f"wrote {args.out}: ensemble of {len(cfg['members'])} members")
+    return 0

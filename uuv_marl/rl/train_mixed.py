@@ -28,7 +28,13 @@ import numpy as np
 
 from uuv_marl.rl import agent_files as AF
 
-__all__ = ["train_mixed", "MIXED_KEYS"]
+__all__ = [
+    "train_mixed",
+    "MIXED_KEYS",
+    "hyperparameter_keys",
+    "check_hyperparams",
+    "merge_overrides",
+]
 
 #: Hyperparameter keys of mixed training (not passed to SB3).
 MIXED_KEYS = (
@@ -45,6 +51,78 @@ MIXED_KEYS = (
     "prioritized",
     "init_from",
 )
+
+
+#: PPO(...) parameters that the trainer sets itself (never from the hyperparameters)
+_TRAINER_SET = ("self", "policy", "env", "seed", "device", "tensorboard_log", "_init_setup_model")
+
+
+def hyperparameter_keys() -> tuple[str, ...]:
+    """The top-level keys a mixed-training hyperparameter block may have: the project keys
+    (:data:`uuv_marl.rl.train.PROJECT_KEYS`), :data:`MIXED_KEYS` and the keyword arguments
+    of SB3's ``PPO`` (sorted)."""
+    import inspect
+
+    from stable_baselines3 import PPO
+
+    from uuv_marl.rl.train import PROJECT_KEYS
+
+    ppo = [k for k in inspect.signature(PPO.__init__).parameters if k not in _TRAINER_SET]
+    return tuple(sorted({*PROJECT_KEYS, *MIXED_KEYS, *ppo}))
+
+
+def merge_overrides(hp: dict, overrides: dict | None) -> dict:
+    """``hp`` with ``overrides`` applied (a nested dict updates a nested block key by key)."""
+    hp = dict(hp)
+    for k, v in (overrides or {}).items():
+        if isinstance(v, dict) and isinstance(hp.get(k), dict):
+            hp[k] = {**hp[k], **v}
+        else:
+            hp[k] = v
+    return hp
+
+
+def check_hyperparams(hp: dict, overrides: dict | None = None, source: str = ""):
+    """Check a merged hyperparameter block of mixed training before anything is written:
+    every key known (:func:`hyperparameter_keys`), ``mode`` residual, the ``prioritized``
+    keys and the gate (:class:`~uuv_marl.rl.gated.GateConfig`).  Raises
+    :class:`~uuv_marl.errors.ConfigError` naming the key (and where it came from:
+    ``overrides``, i.e. ``--set``, or ``source``) and the allowed keys or range; returns the
+    GateConfig."""
+    from uuv_marl.errors import ConfigError
+    from uuv_marl.rl.gated import GateConfig
+
+    overrides = overrides or {}
+
+    def origin(key: str) -> str:
+        return "--set" if key in overrides else (source or "the hyperparameter block")
+
+    allowed = hyperparameter_keys()
+    unknown = [k for k in hp if k not in allowed]
+    if unknown:
+        k = unknown[0]
+        raise ConfigError(
+            f"unknown hyperparameter {k!r} (from {origin(k)}); allowed keys: {', '.join(allowed)}"
+        )
+    if hp.get("mode", "residual") != "residual":
+        raise ConfigError(
+            f"mode: only 'residual' is supported by train --distribution, got "
+            f"{hp['mode']!r} (from {origin('mode')})"
+        )
+    plr = hp.get("prioritized")
+    if plr and isinstance(plr, dict):
+        from uuv_marl.rl.prioritized import PRIORITIZED_DEFAULTS
+
+        bad = sorted(set(plr) - set(PRIORITIZED_DEFAULTS))
+        if bad:
+            raise ConfigError(
+                f"prioritized: unknown keys {bad} (from {origin('prioritized')}); "
+                f"allowed: {sorted(PRIORITIZED_DEFAULTS)}"
+            )
+    try:
+        return GateConfig.from_dict(dict(hp.get("gate") or {}))
+    except ValueError as exc:
+        raise ConfigError(f"{exc} (from {origin('gate')})") from exc
 
 
 def resolve_base_gains(
@@ -230,7 +308,7 @@ def train_mixed(
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from uuv_marl.rl.gated import GateConfig, GatedResidualWrapper
+    from uuv_marl.rl.gated import GatedResidualWrapper
     from uuv_marl.rl.mixed_vec_env import DistributionSource, MixedVecEnv, ScenarioListSource
     from uuv_marl.rl.policies import build_policy_kwargs, zero_init_residual
     from uuv_marl.rl.train import (
@@ -258,31 +336,19 @@ def train_mixed(
     hp_path = str(hyperparams or AF.hyperparams_file("ppo"))  # package data, never the cwd
     if not os.path.exists(hp_path):
         raise FileNotFoundError(f"hyperparameter file not found: {hp_path}")
-    hp = load_hyperparams(hp_path, distribution or "mixed_v0")
-    for k, v in (hp_overrides or {}).items():
-        if isinstance(v, dict) and isinstance(hp.get(k), dict):
-            hp[k] = {**hp[k], **v}
-        else:
-            hp[k] = v
+    hp = merge_overrides(load_hyperparams(hp_path, distribution or "mixed_v0"), hp_overrides)
+    gate_cfg = check_hyperparams(hp, hp_overrides, hp_path)  # before anything is written
     hp_used = dict(hp)
     plr = hp.get("prioritized")
     if plr:
         if dist is None:
             raise ValueError("prioritized: needs --distribution (a scenario list has no seeds)")
-        from uuv_marl.rl.prioritized import PRIORITIZED_DEFAULTS, PrioritizedSource
+        from uuv_marl.rl.prioritized import PrioritizedSource
 
         plr = dict(plr) if isinstance(plr, dict) else {}  # the source's defaults fill the rest
-        unknown = sorted(set(plr) - set(PRIORITIZED_DEFAULTS))
-        if unknown:
-            raise ValueError(
-                f"prioritized: unknown keys {unknown}; allowed: {sorted(PRIORITIZED_DEFAULTS)}"
-            )
         source = PrioritizedSource(dist, seed_ranges["train"], **plr)
     n_timesteps = int(timesteps if timesteps is not None else hp.get("n_timesteps", 1_000_000))
     alpha = float(hp.get("alpha", 1.0))
-    if hp.get("mode", "residual") != "residual":
-        raise ValueError("train --distribution: only mode 'residual' is supported")
-    gate_cfg = GateConfig.from_dict(dict(hp.get("gate") or {}))
     abs_w = float(hp.get("abs_error_weight", 0.0))
     slot_vehicles = list(hp.get("slot_vehicles", [2, 3, 4, 5, 6, 7, 8])) * int(
         hp.get("slot_repeats", 1)

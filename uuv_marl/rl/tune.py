@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from uuv_marl.cli_types import float_range, nonneg_float, positive_float, positive_int
+from uuv_marl.cli_types import float_range, nonneg_float, nonneg_int, positive_float, positive_int
 
 __all__ = [
     "gains_from_json",
@@ -519,21 +519,45 @@ def tune(
     }
 
 
+#: defaults of the mode-specific options (None in the parser, so that a flag given in the
+#: other mode is refused rather than ignored)
+DEFAULT_BATCHES = 4
+DEFAULT_SCENARIOS = 32
+#: where ``tune`` writes by default: relative to the working directory, never the bundled
+#: agents/tuned/ files (``evaluate`` compares with those)
+DEFAULT_OUT_DIR = "tuned"
+
+_DESCRIPTION = """\
+Search the analytic law's guidance and coordination gains (k1, k2, eps1, eps2, k3, k4 and a
+scale of the coordination gains K) with Optuna on training seeds: TPE sampler + median
+pruner, objective the mean over units of cost(gains) / cost(paper gains).  Units: with
+--scenario, --batches batches of --episodes episodes; with --distribution, --scenarios draws
+from the tune seed range, --episodes episodes each.  The study is stored (SQLite, --storage)
+and the same command resumes it with --budget more trials.
+
+The result is a tune JSON, written to --out (default tuned/<name>.json in the working
+directory); compare with it by passing it to evaluate: uuv-marl evaluate --tuned FILE ...
+(evaluate's default analytic_tuned stays the bundled agents/tuned/<scenario>.json)."""
+
+
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "tune",
         help="search the analytic law's guidance/coordination gains on training seeds (Optuna)",
-        description=__doc__.split("\n\n")[0]
-        + " TPE sampler + median pruner; the study is stored (SQLite) and resumes.",
+        description=_DESCRIPTION,
         epilog=(
             "examples:\n"
-            "  uuv-marl tune --scenario paper_disturbed_v0 --budget 40 --episodes 4 "
-            "--out agents/tuned/paper_disturbed_v0.json\n"
+            "  uuv-marl tune --scenario paper_disturbed_v0 --budget 40 --episodes 4\n"
+            "      # writes tuned/paper_disturbed_v0.json (+ tuned/paper_disturbed_v0.optuna.db)\n"
+            "  uuv-marl evaluate --agent agents/my_ppo --scenario paper_disturbed_v0 \\\n"
+            "      --tuned tuned/paper_disturbed_v0.json     # compare with the result\n"
             "  uuv-marl tune --distribution mixed_v0 --budget 60 --scenarios 32 --episodes 4 "
-            "--out agents/tuned/mixed_v0.json\n"
-            "  uuv-marl tune --distribution mixed_v1 --budget 80 --scenarios 48 --episodes 3 "
-            "--failure-weight 2 --out agents/tuned/mixed_v1.json\n"
+            "--out my_mixed_v0.json\n"
             "  (run the same command again to resume the study and add --budget trials)\n"
+            "  uuv-marl tune --distribution mixed_v1 --budget 80 --scenarios 48 --episodes 3 "
+            "--failure-weight 2 \\\n"
+            "      --out agents/tuned/mixed_v1.json --overwrite-bundled   # maintainers: "
+            "regenerate a shipped file\n"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -542,20 +566,29 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                      help="tune on one scenario (default: paper_disturbed_v0)")  # fmt: skip
     src.add_argument("--distribution", default=None, metavar="NAME",
                      help="tune on draws of a scenario distribution (tune seed range)")  # fmt: skip
-    p.add_argument("--budget", type=positive_int, default=32, help="trials to add to the study")
-    p.add_argument("--episodes", type=positive_int, default=4, help="episodes per batch / per draw")
-    p.add_argument("--batches", type=positive_int, default=4,
-                   help="--scenario: batches of --episodes (pruning points)")  # fmt: skip
-    p.add_argument("--scenarios", type=positive_int, default=32,
-                   help="--distribution: number of draws")  # fmt: skip
-    p.add_argument("--scenario-seed0", type=int, default=None,
-                   help="--distribution: first draw seed (default: start of the tune range)")  # fmt: skip
-    p.add_argument("--seed0", type=int, default=0, help="first episode seed")
-    p.add_argument("--search-seed", type=int, default=0, help="sampler seed")
+    p.add_argument("--budget", type=positive_int, default=32, metavar="N",
+                   help="trials to add to the study (default: %(default)s)")  # fmt: skip
+    p.add_argument("--episodes", type=positive_int, default=4, metavar="E",
+                   help="episodes per batch / per draw (default: %(default)s)")  # fmt: skip
+    p.add_argument("--batches", type=positive_int, default=None, metavar="M",
+                   help=f"--scenario only: batches of --episodes (pruning points) (default: "
+                   f"{DEFAULT_BATCHES})")  # fmt: skip
+    p.add_argument("--scenarios", type=positive_int, default=None, metavar="K",
+                   help=f"--distribution only: number of draws (default: {DEFAULT_SCENARIOS})")  # fmt: skip
+    p.add_argument("--scenario-seed0", type=nonneg_int, default=None, metavar="S",
+                   help="--distribution only: first draw seed (default: the start of the tune "
+                   "range)")  # fmt: skip
+    p.add_argument("--seed0", type=nonneg_int, default=0, metavar="S",
+                   help="first episode seed, an integer >= 0 outside the held-out 1000-1999 and "
+                   "10000-19999 (default: %(default)s)")  # fmt: skip
+    p.add_argument("--search-seed", type=nonneg_int, default=0, metavar="S",
+                   help="sampler seed, an integer >= 0 (default: %(default)s)")  # fmt: skip
     p.add_argument("--storage", default=None, metavar="URL|FILE",
-                   help="Optuna storage: sqlite:///f.db, a .db file, or 'none' for in-memory "
-                   "(default: <out without .json>.optuna.db)")  # fmt: skip
-    p.add_argument("--study-name", default=None, help="default: the scenario/distribution name")
+                   help="Optuna storage: sqlite:///f.db (or another SQLAlchemy database URL), "
+                   "a path to a .db file, or 'none' for in-memory (default: <out without "
+                   ".json>.optuna.db)")  # fmt: skip
+    p.add_argument("--study-name", default=None,
+                   help="default: the scenario/distribution name")  # fmt: skip
     p.add_argument("--failure-weight", type=nonneg_float, default=0.0, metavar="W",
                    help="add W x (failure rate - paper gains' failure rate, if > 0) to each "
                    "unit's cost ratio (default 0: the plain mean cost ratio)")  # fmt: skip
@@ -571,25 +604,108 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--enqueue", default=None, metavar="FILE",
                    help="a tune JSON whose gains are tried first (after the paper gains) in a "
                    "new study")  # fmt: skip
-    p.add_argument(
-        "--timeout", type=positive_float, default=None, help="stop adding trials after S s"
-    )
-    p.add_argument("--duration", type=positive_float, default=None, help="override duration, s")
+    p.add_argument("--timeout", type=positive_float, default=None, metavar="S",
+                   help="stop adding trials after S s (default: none)")  # fmt: skip
+    p.add_argument("--duration", type=positive_float, default=None, metavar="S",
+                   help="override the scenario duration, s (default: the scenario's)")  # fmt: skip
     p.add_argument("--out", default=None, metavar="FILE",
-                   help="output JSON (default agents/tuned/<name>.json)")  # fmt: skip
-    p.add_argument("--no-progress", action="store_true")
+                   help=f"output JSON (default: {DEFAULT_OUT_DIR}/<name>.json in the working "
+                   "directory); pass it to evaluate with --tuned FILE. A file in the bundled "
+                   "agents/tuned/ directory is refused without --overwrite-bundled")  # fmt: skip
+    p.add_argument("--overwrite-bundled", action="store_true",
+                   help="allow --out in the bundled agents/tuned/ directory, whose files "
+                   "evaluate, train and the suites compare with (maintainers regenerating a "
+                   "shipped file)")  # fmt: skip
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=_run)
     return p
 
 
+#: how --storage may be given (for the error message)
+_STORAGE_FORMS = (
+    "sqlite:///FILE.db (or another SQLAlchemy database URL, e.g. "
+    "postgresql://user@host/db), a path to a .db file, or 'none' (in memory)"
+)
+
+
 def _storage_url(arg: str | None, out: str) -> str | None:
+    """The Optuna storage URL of ``--storage`` (module doc); CLIError naming --storage and
+    the accepted forms for a URL SQLAlchemy cannot open or an SQLite file in a missing
+    directory (the default, next to ``out``, is created with it)."""
+    from uuv_marl.errors import CLIError
+
     if arg is not None and arg.lower() == "none":
         return None
+    default = arg is None
     if arg is None:
         arg = os.path.splitext(out)[0] + ".optuna.db"
-    if "://" in arg:
-        return arg
-    return "sqlite:///" + arg  # a relative path stays relative to the working directory
+    url = arg if "://" in arg else "sqlite:///" + arg  # a relative path stays relative to cwd
+    if default:
+        return url
+    try:
+        from sqlalchemy.engine import make_url
+
+        parsed = make_url(url)
+        parsed.get_dialect()
+    except ImportError:  # pragma: no cover - optuna brings SQLAlchemy
+        return url
+    except Exception as exc:  # ArgumentError (not a URL), NoSuchModuleError (no such dialect)
+        raise CLIError(
+            f"--storage {arg!r}: not a database URL ({type(exc).__name__}: "
+            f"{str(exc).strip().splitlines()[0]}); accepted: {_STORAGE_FORMS}"
+        ) from None
+    if parsed.get_backend_name() == "sqlite" and parsed.database not in (None, "", ":memory:"):
+        d = os.path.dirname(os.path.abspath(parsed.database))
+        if not os.path.isdir(d):
+            raise CLIError(
+                f"--storage {arg!r}: directory {d} does not exist; accepted: {_STORAGE_FORMS}"
+            )
+    return url
+
+
+def _bundled_tuned_dir() -> str:
+    from uuv_marl.rl.agent_files import bundled_tuned_file
+
+    return os.path.realpath(bundled_tuned_file("x").parent)
+
+
+def _is_bundled(path: str) -> bool:
+    """True if ``path`` lies in the bundled agents/tuned/ directory (symlinks resolved)."""
+    d, p = _bundled_tuned_dir(), os.path.realpath(path)
+    return os.path.commonpath([d, p]) == d
+
+
+def _out_path(args: argparse.Namespace, label: str) -> str:
+    """``--out``, else tuned/<label>.json in the working directory; a file in the bundled
+    agents/tuned/ directory only with --overwrite-bundled."""
+    from uuv_marl.errors import CLIError
+
+    out = args.out or os.path.join(DEFAULT_OUT_DIR, f"{label}.json")
+    if _is_bundled(out) and not args.overwrite_bundled:
+        raise CLIError(
+            f"--out {out}: lies in the bundled tuned-gains directory {_bundled_tuned_dir()}, "
+            "whose files evaluate, train and the suites compare with; write elsewhere (default "
+            f"{DEFAULT_OUT_DIR}/<name>.json) or add --overwrite-bundled to replace it"
+        )
+    return out
+
+
+def _check_mode(args: argparse.Namespace) -> None:
+    """Refuse the options of the other mode (they would be ignored)."""
+    from uuv_marl.errors import CLIError
+
+    if args.distribution is None:
+        given = [f for f, v in (("--scenarios", args.scenarios),
+                                ("--scenario-seed0", args.scenario_seed0)) if v is not None]  # fmt: skip
+        if given:
+            raise CLIError(
+                f"{', '.join(given)}: only with --distribution (with --scenario, give "
+                "--batches and --episodes)"
+            )
+    elif args.batches is not None:
+        raise CLIError(
+            "--batches: only with --scenario (with --distribution, give --scenarios and --episodes)"
+        )
 
 
 def _fixed(args: argparse.Namespace) -> dict[str, float] | None:
@@ -623,7 +739,10 @@ def _run(args: argparse.Namespace) -> int:
     from uuv_marl.errors import CLIError
     from uuv_marl.scenario import load_scenario
 
-    n_ep = args.episodes * (args.batches if args.distribution is None else 1)
+    _check_mode(args)
+    batches = DEFAULT_BATCHES if args.batches is None else args.batches
+    n_scenarios = DEFAULT_SCENARIOS if args.scenarios is None else args.scenarios
+    n_ep = args.episodes * (batches if args.distribution is None else 1)
     lo, hi = args.seed0, args.seed0 + n_ep
     for a, b in RESERVED:
         if lo < b and hi > a:
@@ -637,7 +756,7 @@ def _run(args: argparse.Namespace) -> int:
             units = make_units(
                 distribution=dist,
                 episodes=args.episodes,
-                n_scenarios=args.scenarios,
+                n_scenarios=n_scenarios,
                 seed0=args.seed0,
                 scenario_seed0=args.scenario_seed0,
                 duration=args.duration,
@@ -650,15 +769,14 @@ def _run(args: argparse.Namespace) -> int:
         units = make_units(
             scenario=sc,
             episodes=args.episodes,
-            batches=args.batches,
+            batches=batches,
             seed0=args.seed0,
             duration=args.duration,
         )
-    from uuv_marl.rl.agent_files import bundled_tuned_file
-
-    out = args.out or str(bundled_tuned_file(label))  # where evaluate looks (never cwd)
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    out = _out_path(args, label)
     storage = _storage_url(args.storage, out)
+    enqueue = _enqueue(args.enqueue)
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     try:
         res = tune(
             units,
@@ -672,7 +790,7 @@ def _run(args: argparse.Namespace) -> int:
             failure_weight=args.failure_weight,
             fixed=_fixed(args),
             search_ilos=args.ilos,
-            enqueue=_enqueue(args.enqueue),
+            enqueue=enqueue,
         )
     except StudyMismatchError as exc:
         raise CLIError(str(exc)) from exc
@@ -689,4 +807,6 @@ def _run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     print(f"wrote {out}")
+    if not _is_bundled(out):
+        print(f"(compare with it: uuv-marl evaluate ... --tuned {out})", file=sys.stderr)
     return 0
