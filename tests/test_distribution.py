@@ -166,7 +166,7 @@ def test_generate_round_trip(tmp_path, dist, capsys):
     assert "wrote" in capsys.readouterr().out
     assert main(["generate", "--seed", "5", "--n-vehicles", "3"]) == 0
     text = capsys.readouterr().out
-    assert tomllib.loads(text)["name"] == "mixed_v0_s5"
+    assert tomllib.loads(text)["name"] == "mixed_v0_s5_n3"  # the forced N is in the name
     assert main(["generate", "--seed", "5", "--n-vehicles", "12"]) == 2
     assert "n_vehicles" in capsys.readouterr().err
 

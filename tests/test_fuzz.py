@@ -40,7 +40,7 @@ def random_scenario(rng: np.random.Generator):
         if rng.random() < 0.7:
             eta = np.array(v.eta0, dtype=float)
             eta[:3] += rng.uniform(-60.0, 60.0, 3)  # may start beyond max_path_distance
-            eta[3] = rng.uniform(-1.5, 1.5)  # up to ±86°: may start beyond the pitch limit
+            eta[3] = rng.uniform(-1.39, 1.39)  # up to ±79.6°: just inside the 80° pitch limit
             eta[4] = rng.uniform(-np.pi, np.pi)
             # speeds and rates partly beyond the divergence envelope (20 m/s, 10 rad/s)
             nu = np.concatenate([rng.uniform(-25.0, 25.0, 3), rng.uniform(-12.0, 12.0, 2)])

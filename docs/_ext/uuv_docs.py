@@ -40,12 +40,26 @@ def _row(cells: list[str]):
     return row
 
 
-def _literal_row(cells: list[tuple[str, bool]]):
+def _inline(para, text: str) -> None:
+    """``text`` into ``para``, its ``...`` parts as inline literals."""
+    for k, part in enumerate(_LITERAL.split(text)):
+        if k % 2:
+            para += nodes.literal(text=part[2:-2])
+        elif part:
+            para += nodes.Text(part)
+
+
+def _literal_row(cells: list[tuple[str, Any]]):
+    """One row; per cell (text, True) is a literal, (text, "inline") text with ``...``
+    literals, (text, False) plain text."""
     row = nodes.row()
     for text, literal in cells:
         entry = nodes.entry()
         para = nodes.paragraph()
-        para += nodes.literal(text=text) if literal else nodes.Text(text)
+        if literal == "inline":
+            _inline(para, text)
+        else:
+            para += nodes.literal(text=text) if literal else nodes.Text(text)
         entry += para
         row += entry
     return row
@@ -136,50 +150,73 @@ def _fmt_default(d: Any) -> str:
 
 
 def _field_docs(cls: type | None) -> dict[str, str]:
-    """``#:`` comments of a dataclass's fields (what autodoc reads), by field name."""
+    """``#:`` comments of a dataclass's fields (what autodoc reads), by field name, and the
+    docstrings of its properties (``Coordination.neighbours``)."""
     if cls is None or not dataclasses.is_dataclass(cls):
         return {}
     from sphinx.pycode import ModuleAnalyzer
 
+    out = {}
     try:
         an = ModuleAnalyzer.for_module(cls.__module__)
         docs = an.find_attr_docs()
     except Exception:  # pragma: no cover - source not available
-        return {}
-    out = {}
+        docs = {}
     for (scope, name), lines in docs.items():
         if scope == cls.__qualname__:
             out[name] = " ".join(x.strip() for x in lines if x.strip())
+    for name, attr in vars(cls).items():
+        if isinstance(attr, property) and attr.__doc__:
+            out.setdefault(name, " ".join(attr.__doc__.split()))
     return out
 
 
-def _spec_table(spec: dict, prefix: str, cls: type | None = None):
-    """key / default / allowed (/ meaning, when the dataclass documents any field)."""
-    docs = _field_docs(cls)
+def _spec_table(
+    spec: dict,
+    prefix: str,
+    cls: type | None = None,
+    docs: dict[str, str] | None = None,
+    missing: list[str] | None = None,
+):
+    """key / default / allowed / meaning.  The meaning of a key is its entry in ``docs``,
+    else the ``#:`` comment of the field of ``cls``; keys without one are appended to
+    ``missing`` (the directive then fails the build)."""
+    docs = {**_field_docs(cls), **(docs or {})}
     rows = []
     for key, (parse, default) in spec.items():
+        fld = f"{prefix}.{key}" if prefix else key
+        meaning = docs.get(key, "")
+        if not meaning and missing is not None:
+            missing.append(fld)
         rows.append(
             [
                 (key, True),
                 (_fmt_default(default), False),
-                (_allowed(parse, f"{prefix}.{key}" if prefix else key), False),
-                (docs.get(key, ""), False),
+                (_allowed(parse, fld), False),
+                (meaning, "inline"),
             ]
         )
-    if not any(r[3][0] for r in rows):
-        return _mixed_table(["key", "default", "allowed"], [r[:3] for r in rows], [14, 12, 40])
-    return _mixed_table(["key", "default", "allowed", "meaning"], rows, [14, 12, 30, 30])
+    return _mixed_table(["key", "default", "allowed", "meaning"], rows, [14, 10, 26, 40])
 
 
-def _key_list(lead: str, keys) -> nodes.paragraph:
-    para = nodes.paragraph()
-    para += nodes.Text(lead)
-    for k, key in enumerate(keys):
-        if k:
-            para += nodes.Text(", ")
-        para += nodes.literal(text=key)
-    para += nodes.Text(".")
-    return para
+def _key_table(keys, defaults: dict[str, str], docs: dict[str, str], prefix: str, missing):
+    """key / default / meaning, for the tables without a validation spec (their checks
+    are spelled out in the text next to them)."""
+    rows = []
+    for key in keys:
+        meaning = docs.get(key, "")
+        if not meaning:
+            missing.append(f"{prefix}.{key}" if prefix else key)
+        rows.append([(key, True), (defaults.get(key, "required"), False), (meaning, "inline")])
+    return _mixed_table(["key", "default", "meaning"], rows, [14, 16, 50])
+
+
+def _dataclass_defaults(cls) -> dict[str, str]:
+    out = {}
+    for f in dataclasses.fields(cls):
+        if f.default is not dataclasses.MISSING:
+            out[f.name] = _fmt_default(f.default)
+    return out
 
 
 def _section(title: str, ident: str, *body):
@@ -197,11 +234,7 @@ def _doc_para(obj) -> nodes.paragraph | None:
     if not doc or doc.startswith(obj.__name__ + "("):  # dataclass default repr doc
         return None
     para = nodes.paragraph()
-    for k, part in enumerate(_LITERAL.split(" ".join(doc.split("\n\n")[0].split()))):
-        if k % 2:
-            para += nodes.literal(text=part[2:-2])
-        elif part:
-            para += nodes.Text(part)
+    _inline(para, " ".join(doc.split("\n\n")[0].split()))
     return para
 
 
@@ -214,8 +247,11 @@ class ScenarioReference(Directive):
     def run(self):
         from uuv_marl import scenario as S
         from uuv_marl.paths.registry import path_kinds
+        from uuv_marl.scenario import schema
         from uuv_marl.scenario.toml_writer import _toml_value
 
+        missing: list[str] = []  # keys without a meaning: the build fails
+        scenario_docs = _field_docs(S.Scenario)
         out = []
         top = nodes.paragraph()
         top += nodes.Text("Top-level keys: ")
@@ -225,13 +261,22 @@ class ScenarioReference(Directive):
             top += nodes.literal(text=key)
         top += nodes.Text(".  Any other key is an error naming the key and the allowed ones.")
         out.append(top)
+        out.append(
+            _key_table(
+                ["name", "version", "description"],
+                {"name": "the file name", "version": "0", "description": '""'},
+                scenario_docs,
+                "",
+                missing,
+            )
+        )
 
         out.append(
             _section(
                 "[sim]",
                 "scenario-sim",
                 nodes.paragraph(text="Integration step, episode duration and parameter set."),
-                _spec_table(S._SIM_SPEC, "sim"),
+                _spec_table(S._SIM_SPEC, "sim", S.Scenario, missing=missing),
             )
         )
         out.append(
@@ -239,7 +284,7 @@ class ScenarioReference(Directive):
                 "[controller]",
                 "scenario-controller",
                 _doc_para(S.ControllerGains),
-                _spec_table(S._CONTROLLER_SPEC, "controller", S.ControllerGains),
+                _spec_table(S._CONTROLLER_SPEC, "controller", S.ControllerGains, missing=missing),
             )
         )
         out.append(
@@ -247,7 +292,13 @@ class ScenarioReference(Directive):
                 "[coordination]",
                 "scenario-coordination",
                 _doc_para(S.Coordination),
-                _key_list("Keys: ", [f.name for f in dataclasses.fields(S.Coordination)]),
+                _key_table(
+                    schema._COORDINATION_KEYS,
+                    {"adjacency": "one of the two", "neighbours": "one of the two"},
+                    _field_docs(S.Coordination),
+                    "coordination",
+                    missing,
+                ),
                 nodes.paragraph(
                     text=(
                         "The graph is given either as adjacency (n × n of 0/1, zero diagonal) "
@@ -265,7 +316,7 @@ class ScenarioReference(Directive):
                     f"[disturbances.{key}]",
                     f"scenario-disturbances-{key}",
                     _doc_para(cls),
-                    _spec_table(spec, f"disturbances.{key}", cls),
+                    _spec_table(spec, f"disturbances.{key}", cls, missing=missing),
                 )
             )
         out.append(_section("[disturbances]", "scenario-disturbances", *dist))
@@ -274,7 +325,7 @@ class ScenarioReference(Directive):
                 "[reward]",
                 "scenario-reward",
                 _doc_para(S.RewardWeights),
-                _spec_table(S._REWARD_SPEC, "reward", S.RewardWeights),
+                _spec_table(S._REWARD_SPEC, "reward", S.RewardWeights, missing=missing),
             )
         )
         out.append(
@@ -282,7 +333,7 @@ class ScenarioReference(Directive):
                 "[episode]",
                 "scenario-episode",
                 _doc_para(S.EpisodeSpec),
-                _spec_table(S._EPISODE_SPEC, "episode", S.EpisodeSpec),
+                _spec_table(S._EPISODE_SPEC, "episode", S.EpisodeSpec, missing=missing),
             )
         )
         kinds = []
@@ -292,12 +343,18 @@ class ScenarioReference(Directive):
             example += nodes.literal(
                 text="path = " + _toml_value({"kind": kind.name, **kind.example})
             )
+            key_docs = getattr(kind, "key_docs", None) or schema._PATH_KEY_DOCS.get(kind.name, {})
             kinds.append(
                 _section(
                     f'path kind "{kind.name}"',
                     f"path-kind-{kind.name}",
                     nodes.paragraph(text=kind.doc.replace("`", "")),
-                    _spec_table(kind.spec, f"vehicles[i].path.{kind.name}"),
+                    _spec_table(
+                        kind.spec,
+                        f"vehicles[i].path.{kind.name}",
+                        docs=dict(key_docs),
+                        missing=missing,
+                    ),
                     example,
                 )
             )
@@ -306,7 +363,13 @@ class ScenarioReference(Directive):
                 "[[vehicles]]",
                 "scenario-vehicles",
                 _doc_para(S.VehicleSpec),
-                _key_list("Keys: ", S._VEHICLE_KEYS),
+                _key_table(
+                    S._VEHICLE_KEYS,
+                    _dataclass_defaults(S.VehicleSpec),
+                    _field_docs(S.VehicleSpec),
+                    "vehicles[i]",
+                    missing,
+                ),
                 nodes.paragraph(
                     text=(
                         "path is an inline table with kind = one of "
@@ -317,6 +380,12 @@ class ScenarioReference(Directive):
                 *kinds,
             )
         )
+        if missing:
+            raise self.error(
+                "scenario keys without a meaning (add a #: comment to the field in "
+                "uuv_marl/scenario/types.py or core.py, or an entry to "
+                "uuv_marl.scenario.schema._PATH_KEY_DOCS): " + ", ".join(missing)
+            )
         return out
 
 

@@ -9,6 +9,7 @@ from uuv_marl.errors import GraphError, ScenarioError
 from uuv_marl.paths.registry import parse_path_spec
 from uuv_marl.scenario.schema import (
     _CONTROLLER_SPEC,
+    _COORDINATION_KEYS,
     _DISTURBANCE_SPECS,
     _VEHICLE_KEYS,
 )
@@ -60,7 +61,7 @@ def _parse_coordination(raw: Any, n: int) -> Coordination:
     if raw is None:
         raise ScenarioError(fld, "required table [coordination] is missing")
     d = _table(raw, fld)
-    _check_keys(d, ["v_D", "K", "adjacency", "neighbours"], fld)
+    _check_keys(d, _COORDINATION_KEYS, fld)
     if "v_D" not in d:
         raise ScenarioError("coordination.v_D", "required key is missing")
     v_D = _pos(d["v_D"], "coordination.v_D")

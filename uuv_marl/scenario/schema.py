@@ -48,6 +48,57 @@ PATH_KINDS: dict[str, dict[str, Any]] = {
     for name, k in path_kinds().items()
 }
 
+#: The meaning (with units) of every key of every path kind, the "meaning" column of the
+#: scenario-file reference (docs/_ext/uuv_docs.py; a ``key_docs`` mapping on a kind's
+#: :class:`~uuv_marl.paths.registry.PathKind`, if it ever gets one, takes precedence).
+#: tests/test_scenario_limits.py fails for a registered kind's key without one.  Traced to
+#: the classes of uuv_marl/paths/kinds/ and to uuv_marl.paths.kernels.path_eval.
+_PATH_KEY_DOCS: dict[str, dict[str, str]] = {
+    "polynomial": {
+        "coeffs": "three lists, for x, y and z (NED): coeffs[axis][k] is the coefficient of "
+        "τ^k, in m per unit of τ^k, 1 to 5 per axis (degree <= 4); τ is the path parameter, "
+        "not the arc length",
+        "offset": "[x, y, z] added to p(τ), m (translated copies of one path)",
+        "tau_max": "end of the path parameter: the path is τ in [0, tau_max] (τ is "
+        "dimensionless; the arc length follows from |p′(τ)|)",
+    },
+    "line": {
+        "start": "[x, y, z] of the start point (τ = 0), m, NED (z down)",
+        "direction": "[dx, dy, dz] of the line, NED (+z = descending), any nonzero length "
+        "(normalised)",
+        "length": "length of the line, m (τ is the arc length, in [0, length])",
+    },
+    "helix": {
+        "center": "[x, y, z] of the vertical axis at the start depth, m, NED (z down)",
+        "radius": "radius about the axis, m",
+        "pitch": "depth change per turn, m: positive descends (z down), negative ascends, "
+        "0 = a level circle",
+        "turns": "number of turns (τ is the turning angle, in [0, 2π·turns] rad)",
+        "phase": "angle of the start point about the axis, rad, from north (+x) towards east (+y)",
+        "clockwise": "false: the angle grows along the path (north towards east), i.e. the "
+        "heading increases, starboard turns, clockwise seen from above on a north-up chart; "
+        "true: the opposite (port turns)",
+    },
+    "lawnmower": {
+        "origin": "[x, y, z] of the start of the first leg, m, NED (z down)",
+        "heading": "direction of the first leg, rad, from north (+x) towards east (+y); the "
+        "legs alternate between heading and heading + π",
+        "leg_length": "length of each straight leg, m",
+        "spacing": "distance between neighbouring legs, m; the turns are semicircles of "
+        "radius spacing/2, the first to starboard, then alternating",
+        "n_legs": "number of straight legs, an integer >= 1",
+        "depth_step": "depth change from one leg to the next, m (positive = deeper), made "
+        "linearly along the turn between them; the legs themselves are level",
+    },
+    "spline": {
+        "waypoints": "at least 4 points [x, y, z], m, NED (z down), consecutive ones "
+        "distinct; τ is the chord length along them, m",
+        "smoothing": "smoothing weight lam of scipy's make_smoothing_spline, m³ (waypoints "
+        "in m, chord-length τ); 0 = a cubic spline through the waypoints, larger = smoother "
+        "and farther from them",
+    },
+}
+
 
 # --------------------------------------------------------------------------------------
 # Tables
@@ -128,6 +179,7 @@ _SIM_SPEC: _Spec = {
     "params": (lambda v, f: _str(v, f, PARAM_SETS), "completed"),
 }
 _VEHICLE_KEYS = ["path", "eta0", "nu0", "s0", "path_scale"]
+_COORDINATION_KEYS = ["v_D", "K", "adjacency", "neighbours"]
 _TOP_KEYS = [
     "name",
     "version",
