@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from uuv_marl.dynamics import saturate
+from uuv_marl.validators import _arg_num, _arg_vec
 
 MODE_REFERENCE = 0
 MODE_RESIDUAL = 1
@@ -20,6 +21,24 @@ MODES = {"reference": MODE_REFERENCE, "residual": MODE_RESIDUAL, "direct": MODE_
 
 #: Default action scale τ_max = [T_x, M_y, M_z]: the realistic actuator limits of docs/model.md, Parameters.
 TAU_MAX = np.array([2000.0, 5000.0, 5000.0])
+#: Largest residual scale α the environments accept (a sanity bound, not a tuned value).
+#: At α = 1 the residual spans ±τ_max, the realistic actuator limits; at α = 2 it reaches
+#: any point of that box from any τ_ref inside it.  A residual spanning more than ten times
+#: τ_max is far beyond anything the composition needs: most likely a typo (α = 1e9).
+ALPHA_MAX = 10.0
+
+
+def check_alpha(alpha, fld: str = "alpha") -> float:
+    """``alpha`` as a float, or :class:`~uuv_marl.errors.ScenarioError` (a ValueError)
+    naming ``fld`` and the allowed range [0, :data:`ALPHA_MAX`]."""
+    return _arg_num(alpha, fld, "the residual scale α", ge=0.0, le=ALPHA_MAX)
+
+
+def check_tau_max(tau_max, fld: str = "tau_max") -> np.ndarray:
+    """``tau_max`` as a (3,) float64 array of finite numbers > 0 (T_x in N, M_y and M_z in
+    N·m), or :class:`~uuv_marl.errors.ScenarioError` (a ValueError) naming ``fld``."""
+    what = "the action scale τ_max = (T_x [N], M_y [N·m], M_z [N·m])"
+    return np.array(_arg_vec(tau_max, fld, 3, what, gt=0.0), dtype=np.float64)
 
 
 @njit(cache=True, inline="always")

@@ -84,6 +84,57 @@ def _range_text(
     return f"in {lo}, {hi}"
 
 
+def _arg_num(v: Any, fld: str, what: str, **bounds: float) -> float:
+    """A numeric constructor argument (not a scenario key): like :func:`_num`, but every
+    refusal states the whole rule, ``alpha: the residual scale α must be a finite number
+    in [0, 10], got nan``."""
+    rule = f"{what} must be a finite number {_range_text(**bounds)}"
+    if _is_0d(v):
+        v = v.item()
+    if not _is_real(v):
+        raise ScenarioError(fld, f"{rule}, got {_describe(v)}")
+    x = float(v)
+    try:
+        _num(x, fld, **bounds)
+    except ScenarioError:
+        raise ScenarioError(fld, f"{rule}, got {_fmt(x)}") from None
+    return x
+
+
+def _arg_vec(v: Any, fld: str, n: int, what: str, **bounds: float) -> tuple[float, ...]:
+    """``n`` numbers as a constructor argument: a sequence or array of shape (n,), each
+    entry finite and within ``bounds``; a scalar is refused (no silent broadcasting)."""
+    rule = f"{what} must be {n} finite numbers, each {_range_text(**bounds)}"
+    if _is_real(v) or _is_0d(v):
+        x = _fmt(v.item() if _is_0d(v) else v)
+        raise ScenarioError(
+            fld, f"{rule}, got the scalar {_describe(v)} (pass ({', '.join([x] * n)}) for the "
+            "same value on every entry)"
+        )  # fmt: skip
+    try:
+        items = _seq(v, fld)
+    except ScenarioError:
+        raise ScenarioError(fld, f"{rule}, got {_describe(v)}") from None
+    if len(items) != n:
+        raise ScenarioError(fld, f"{rule}, got {_entries(len(items))}: {items!r}")
+    out = []
+    for i, x in enumerate(items):
+        try:
+            out.append(_num(x, f"{fld}[{i}]", **bounds))
+        except ScenarioError:
+            raise ScenarioError(fld, f"{rule}; entry {i} is {_fmt(x)} in {items!r}") from None
+    return tuple(out)
+
+
+def _entries(k: int) -> str:
+    return f"{k} entry" if k == 1 else f"{k} entries"
+
+
+def _is_0d(v: Any) -> bool:
+    """A 0-d array (``np.array(0.5)``), without importing numpy here."""
+    return getattr(v, "ndim", None) == 0 and hasattr(v, "item")
+
+
 def _opt_num(v: Any, fld: str, **kw: float) -> float | None:
     """Nullable number: ``None`` or ``false`` mean None."""
     if v is None or (_is_bool(v) and not v):

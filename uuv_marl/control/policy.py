@@ -60,6 +60,38 @@ def _act(eta, nu, C, D, Pm, G, bank, graph, recv, gam, ce, sensor, kind, dt, tau
                   tau)  # fmt: skip
 
 
+#: Component names of a measured η and ν row (for error messages).
+ETA_NAMES = ("x", "y", "z", "theta", "psi")
+NU_NAMES = ("u", "v", "w", "q", "r")
+
+
+def _listing(items, limit: int = 6) -> str:
+    shown = ", ".join(map(str, items[:limit]))
+    return shown + (f" and {len(items) - limit} more" if len(items) > limit else "")
+
+
+def _as_float_array(x, fld: str, shape: str) -> np.ndarray:
+    try:
+        return np.ascontiguousarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{fld}: expected a float array of shape {shape}, got {exc}") from None
+
+
+def _measurement(x, fld: str, names, N: int) -> np.ndarray:
+    """``x`` as a C-contiguous float64 (N, 5) array of finite numbers; ValueError naming
+    ``fld`` and the shape, or the non-finite entries (vehicle, component) otherwise."""
+    a = _as_float_array(x, fld, f"({N}, 5)")
+    if a.shape != (N, 5):
+        raise ValueError(
+            f"{fld}: expected shape ({N}, 5) (one row [{', '.join(names)}] per vehicle), got "
+            f"{a.shape}"
+        )
+    if not np.isfinite(a).all():
+        bad = [f"vehicle {i} {names[j]}={a[i, j]}" for i, j in np.argwhere(~np.isfinite(a))]
+        raise ValueError(f"{fld}: measurements must be finite; not finite: {_listing(bad)}")
+    return a
+
+
 class ReferenceController:
     """The scenario's reference controller as a stateful policy: measured (η, ν) → τ.
 
@@ -138,7 +170,12 @@ class ReferenceController:
         if s0 is None:
             s = np.array([v.s0 for v in sc.vehicles], dtype=np.float64)
         else:
-            s = np.broadcast_to(np.asarray(s0, dtype=np.float64), (self.N,)).copy()
+            s = _as_float_array(s0, "s0", f"() or ({self.N},)")
+            if s.shape not in ((), (1,), (self.N,)):
+                raise ValueError(f"s0: expected a scalar or shape ({self.N},), got {s.shape}")
+            if not np.isfinite(s).all():
+                raise ValueError(f"s0: arc lengths must be finite, got {s.tolist()}")
+            s = np.broadcast_to(s, (self.N,)).copy()
         nu0 = np.array([v.nu0 for v in sc.vehicles], dtype=np.float64)
         path_tau = [p.tau_of_s(si) for p, si in zip(self.paths, s, strict=True)]
         L.init_controller_state(self._C, path_tau, s, nu0, sc.coordination.v_D)
@@ -152,20 +189,26 @@ class ReferenceController:
         ν = [u, v, w, q, r].  ``gamma_received`` (N, N), optional: entry [i, j] is the γ_j
         vehicle i last received (only entries with A[i, j] ≠ 0 are read); default: ideal
         exchange of the current :attr:`gamma`.  Advances the controller's states by dt.
+
+        A wrong shape, or a NaN/inf measurement (or read ``gamma_received`` entry), raises
+        ValueError naming the argument and the entries; the states are then not advanced.
         """
         N = self.N
-        eta = np.ascontiguousarray(eta_meas, dtype=np.float64)
-        nu = np.ascontiguousarray(nu_meas, dtype=np.float64)
-        if eta.shape != (N, 5) or nu.shape != (N, 5):
-            raise ValueError(
-                f"eta_meas, nu_meas: expected shape ({N}, 5), got {eta.shape}, {nu.shape}"
-            )
+        eta = _measurement(eta_meas, "eta_meas", ETA_NAMES, N)
+        nu = _measurement(nu_meas, "nu_meas", NU_NAMES, N)
         if gamma_received is None:
             recv = np.ascontiguousarray(np.broadcast_to(self.gamma[None, :], (N, N)))
         else:
-            recv = np.ascontiguousarray(gamma_received, dtype=np.float64)
+            recv = _as_float_array(gamma_received, "gamma_received", f"({N}, {N})")
             if recv.shape != (N, N):
                 raise ValueError(f"gamma_received: expected shape ({N}, {N}), got {recv.shape}")
+            read = self.A != 0.0  # (only these entries are read: others may hold anything)
+            if not np.isfinite(recv[read]).all():
+                bad = [(int(i), int(j)) for i, j in np.argwhere(read & ~np.isfinite(recv))]
+                raise ValueError(
+                    "gamma_received: entries [i, j] (the γ_j vehicle i last received) must be "
+                    f"finite where A[i, j] != 0; not finite at {_listing(bad)}"
+                )
         _act(
             eta[None], nu[None], self._C3, self._D3, self.Pm, self.G, self._bank, self._graph,
             recv[None], self._gam, self._ce3, self._sensor, self._kind, self.dt, self._tau3,

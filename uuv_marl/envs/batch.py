@@ -8,6 +8,8 @@ and action-composition implementation.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+
 import numpy as np
 from numba import njit
 
@@ -24,9 +26,12 @@ from uuv_marl.envs.reward import (
     weight_vector,
 )
 from uuv_marl.kernel import StepOutputs, compile_step, failure_code
-from uuv_marl.residual import MODES, TAU_MAX
-from uuv_marl.scenario import Scenario, load_scenario
+from uuv_marl.residual import MODES, TAU_MAX, check_alpha, check_tau_max
+from uuv_marl.scenario import _TOP_KEYS, Scenario, ScenarioError, load_scenario
 from uuv_marl.sim import F_OK, FAILURES, BatchSim
+
+# (ScenarioError and _TOP_KEYS come from uuv_marl.scenario, not uuv_marl.errors / .schema: a
+# package module imported here becomes a numba cache key, uuv_marl._cache.kernel_sources)
 
 __all__ = ["BatchEnv", "FAILURES", "OBS_DIM", "TERM_NAMES", "EXTRA_NAMES", "REWARD_BOUND"]
 
@@ -92,6 +97,101 @@ def env_outputs(b, view, model, bank, graph, gam, reward, terms, extra, ep_cost,
 
 _ENV_STEP = compile_step(env_outputs, "env_step")
 
+#: Top-level override keys that :meth:`~uuv_marl.scenario.Scenario.replace` accepts besides
+#: the scenario's own tables (aliases of ``sim.dt``, ``sim.duration``, ``sim.params``).
+_OVERRIDE_ALIASES = ("dt", "duration", "params")
+
+
+def scenario_with_overrides(
+    scenario: Scenario | str, overrides: Mapping, owner: Callable | None = None
+) -> Scenario:
+    """``scenario`` (a name, path or Scenario) with the keyword ``overrides`` applied
+    (:meth:`~uuv_marl.scenario.Scenario.replace`).
+
+    An override whose first key is no scenario key is most likely a mistyped argument of
+    ``owner`` (the env class or function that took ``**overrides``): its ScenarioError then
+    also lists ``owner``'s own arguments, explains the ``a__b`` override form and suggests
+    the closest name."""
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    if not overrides:
+        return sc
+    try:
+        return sc.replace(**overrides)
+    except ScenarioError as exc:
+        better = _unknown_keyword_error(exc, overrides, owner)
+        if better is None:
+            raise
+        raise better from None
+
+
+def _unknown_keyword_error(exc: ScenarioError, overrides: Mapping, owner) -> ScenarioError | None:
+    """The error for an override keyword whose first key ``exc`` refused as unknown."""
+    if not exc.detail.startswith("unknown key") or "." in exc.field or "[" in exc.field:
+        return None
+    keys = [
+        k for k in overrides if str(k).replace("__", ".").split(".")[0].split("[")[0] == exc.field
+    ]
+    if not keys:
+        return None
+    import difflib
+    import inspect
+
+    key = str(keys[0])
+    name, args = "the env", []
+    if owner is not None:
+        name = getattr(owner, "__name__", name)
+        try:
+            params = inspect.signature(owner).parameters.values()
+        except (TypeError, ValueError):
+            params = []
+        args = [
+            p.name for p in params
+            if p.name != "self" and p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)
+        ]  # fmt: skip
+    keys_ = [*_TOP_KEYS, *_OVERRIDE_ALIASES]
+    close = difflib.get_close_matches(exc.field, [*args, *keys_], n=1)
+    hint = ""
+    if close:
+        rest = key[len(exc.field) :] if close[0] in keys_ and key.startswith(exc.field) else ""
+        hint = f" (did you mean {close[0] + rest!r}?)"
+    own = f"{name}'s own arguments are {', '.join(args)}, and " if args else ""
+    return ScenarioError(
+        key,
+        f"unknown keyword argument {key!r} of {name}{hint}: {own}every other keyword is a "
+        "scenario override (a dotted scenario key with '__' for '.', e.g. duration=60 or "
+        f"disturbances__noise__enabled=True; see Scenario.replace), but {exc.field!r} is no "
+        f"scenario key either: {exc.detail} (and the aliases {', '.join(_OVERRIDE_ALIASES)})",
+    )
+
+
+def _check_rng(rng, where: str) -> None:
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(
+            f"{where}: rng must be a numpy.random.Generator (e.g. np.random.default_rng(seed); "
+            f"all randomness is drawn from it, in a fixed order), got {type(rng).__name__} "
+            f"{rng!r}"
+        )
+
+
+def nonfinite_actions(act: np.ndarray) -> str:
+    """Description of the non-finite rows of ``act`` (B, N, 3) for an error message ("" if
+    every entry is finite): how many, and the first ones as row k = b·N + i (environment b,
+    vehicle i) with their values."""
+    ok = np.isfinite(act).all(axis=2)
+    if ok.all():
+        return ""
+    B, N = ok.shape
+    rows = np.flatnonzero(~ok)
+    flat = act.reshape(B * N, 3)
+    shown = "; ".join(
+        f"row {k} (environment {k // N}, vehicle {k % N}): {flat[k].tolist()}" for k in rows[:3]
+    )
+    more = f"; and {rows.size - 3} more" if rows.size > 3 else ""
+    return (
+        f"{rows.size} of the {B * N} vehicle actions (row k = b·N + i, {B} environments × {N} "
+        f"vehicles) are not finite: {shown}{more}"
+    )
+
 
 class BatchEnv:
     """B copies of a scenario with N vehicles each.
@@ -105,6 +205,11 @@ class BatchEnv:
     ``truncated`` at the scenario duration.  A failure costs ``episode.failure_penalty``
     per remaining step (capped, :func:`~uuv_marl.envs.reward.failure_penalty`).  Every
     reward satisfies ``|reward| <= REWARD_BOUND`` (1e7, :mod:`uuv_marl.envs.reward`).
+
+    ``alpha`` must be in [0, :data:`~uuv_marl.residual.ALPHA_MAX`] and ``tau_max`` three
+    finite numbers > 0 (:class:`~uuv_marl.errors.ScenarioError`, a ValueError, naming the
+    argument otherwise); other keywords are scenario overrides
+    (:meth:`~uuv_marl.scenario.Scenario.replace`).
     """
 
     def __init__(
@@ -118,11 +223,11 @@ class BatchEnv:
         gains: np.ndarray | None = None,
         **overrides,
     ):
-        sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-        if overrides:
-            sc = sc.replace(**overrides)
         if mode not in MODES:
             raise ValueError(f"mode: unknown {mode!r}; allowed: {sorted(MODES)}")
+        alpha = check_alpha(alpha)
+        tau_max = check_tau_max(tau_max)
+        sc = scenario_with_overrides(scenario, overrides, BatchEnv)
         self.scenario = sc
         self.mode = mode
         self.sim = BatchSim(sc, batch_size, controller, alpha, tau_max, gains)
@@ -182,7 +287,11 @@ class BatchEnv:
         self.obs = self._block[k]
 
     def reset(self, rng: np.random.Generator, envs=None) -> np.ndarray:
-        """Reset all environments (or the mask/index ``envs``); returns ``obs`` (B, N, D)."""
+        """Reset all environments (or the mask/index ``envs``); returns ``obs`` (B, N, D).
+
+        ``rng`` must be a ``numpy.random.Generator`` (TypeError otherwise: an int seed is not
+        turned into one here, so that reset and step always draw from the same generator)."""
+        _check_rng(rng, "BatchEnv.reset")
         if envs is None:
             active = slice(None)
             self._new_obs()
@@ -206,7 +315,25 @@ class BatchEnv:
         reset); the other arrays are reused between calls, copy them if you keep them.
         Reset finished environments yourself (the VecEnv does it for you: partial resets
         rewrite those environments' rows of the current ``obs``).
+
+        ``rng``: the ``numpy.random.Generator`` of :meth:`reset` (TypeError otherwise).  A
+        NaN/inf action raises ValueError naming its rows (environment, vehicle), in every
+        mode (validated, then ignored in ``"reference"`` mode), as does an action that does
+        not broadcast to (B, N, 3); the step is then not taken.
         """
+        if not isinstance(rng, np.random.Generator):
+            _check_rng(rng, "BatchEnv.step")
+        if action is None:
+            return self._step(rng, None)
+        if action is not self.action:  # (the VecEnv writes into it directly)
+            self._put_action(action)  # clipped to [-1, 1] in the kernel
+        if not np.isfinite(self.action).all():  # (a sum may overflow, with a warning)
+            raise ValueError(f"action: {nonfinite_actions(self.action)}")
+        return self._step(rng, self.action)
+
+    def _step(self, rng: np.random.Generator, action: np.ndarray | None = None):
+        """:meth:`step` without its argument checks, for the adapters that have checked
+        ``rng`` and ``action`` themselves (the PettingZoo, Gymnasium and vector envs)."""
         self._new_obs()
         mode = self.mode
         if action is None or mode == "reference":
@@ -215,6 +342,16 @@ class BatchEnv:
             np.copyto(self.action, action)  # clipped to [-1, 1] in the kernel
         self.sim.step(rng, self.action, mode, self._outputs)
         return self.obs, self.reward, self.terminated, self.truncated, self.failure
+
+    def _put_action(self, action) -> None:
+        try:
+            np.copyto(self.action, action)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"action: expected a float array of shape ({self.B}, {self.N}, 3) (B "
+                f"environments × N vehicles × normalised (T_x, M_y, M_z)), got "
+                f"{_shape_of(action)}"
+            ) from None
 
     # ------------------------------------------------------------------
     def failure_names(self, b: int) -> list[str]:
@@ -225,3 +362,11 @@ class BatchEnv:
         """Centralised-critic view (B, N·D + 1): all agents' observations and time."""
         flat = self.obs.reshape(self.B, -1)
         return np.concatenate([flat, (self.sim.steps / self.n_steps)[:, None]], axis=1)
+
+
+def _shape_of(x) -> str:
+    try:
+        a = np.asarray(x)
+    except Exception:  # (only for the message)
+        return f"{type(x).__name__}"
+    return f"shape {a.shape} dtype {a.dtype}"

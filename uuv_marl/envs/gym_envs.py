@@ -14,13 +14,11 @@ pass ``duration=...``).
 
 from __future__ import annotations
 
-import math
-
 import gymnasium
 import numpy as np
 from gymnasium.utils import EzPickle
 
-from uuv_marl.envs.batch import BatchEnv
+from uuv_marl.envs.batch import BatchEnv, scenario_with_overrides
 from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
 from uuv_marl.envs.parallel import (
     INFO_TERM_NAMES,
@@ -32,7 +30,7 @@ from uuv_marl.envs.parallel import (
 )
 from uuv_marl.envs.reward import TERM_NAMES, failure_penalty
 from uuv_marl.residual import TAU_MAX, residual_scale
-from uuv_marl.scenario import Scenario, load_scenario
+from uuv_marl.scenario import Scenario
 from uuv_marl.sim import FAILURES
 
 __all__ = ["PathFollowingEnv", "FormationEnv", "single_vehicle_scenario"]
@@ -88,7 +86,7 @@ class _BatchGymEnv(gymnasium.Env):
         """Step with ``act`` (N, 3) float64 (already validated)."""
         b = self.batch
         tau_ref = b.sim.tau_ref[0].copy()
-        obs, rew, term, trunc, _ = b.step(self.np_random, act[None])
+        obs, rew, term, trunc, _ = b._step(self.np_random, act[None])  # (checked by step)
         terminated = bool(term[0])
         pen = 0.0
         if terminated:
@@ -205,9 +203,7 @@ class PathFollowingEnv(_BatchGymEnv, EzPickle):
         EzPickle.__init__(
             self, scenario, vehicle, mode, render_mode, alpha, controller, tau_max, **overrides
         )
-        sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-        if overrides:
-            sc = sc.replace(**overrides)
+        sc = scenario_with_overrides(scenario, overrides, type(self))
         self.vehicle = int(vehicle) if isinstance(vehicle, (int, np.integer)) else vehicle
         sc = single_vehicle_scenario(sc, vehicle)
         self._setup(sc, mode, render_mode, alpha, controller, tau_max)
@@ -229,8 +225,7 @@ class PathFollowingEnv(_BatchGymEnv, EzPickle):
             raise ValueError(f"action for {self._name} is not numeric: {exc}") from None
         if a.shape != (3,):
             raise ValueError(f"action for {self._name} must have shape (3,), got {a.shape}")
-        if not math.isfinite(a.sum()) and not np.isfinite(a).all():  # (a sum of huge
-            # finite entries may overflow: only then look at every entry)
+        if not np.isfinite(a).all():  # (not a sum: huge finite entries overflow it, warning)
             raise ValueError(f"action for {self._name} is not finite: {a.tolist()}")
         obs, rew, terminated, truncated, tau_ref, pen = self._step_batch(a[None])
         b = self.batch
@@ -319,9 +314,7 @@ class FormationEnv(_BatchGymEnv, EzPickle):
         EzPickle.__init__(
             self, scenario, mode, render_mode, alpha, controller, tau_max, **overrides
         )
-        sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-        if overrides:
-            sc = sc.replace(**overrides)
+        sc = scenario_with_overrides(scenario, overrides, type(self))
         n = self._setup(sc, mode, render_mode, alpha, controller, tau_max)
         self._names = self._agent_names()
         self.observation_space = gymnasium.spaces.Box(
@@ -345,10 +338,9 @@ class FormationEnv(_BatchGymEnv, EzPickle):
                 f"got {a.shape}"
             )
         a = a.reshape(n, 3)
-        if not math.isfinite(a.sum()):  # non-finite entries, or an overflowing sum
+        if not np.isfinite(a).all():  # (not a sum: huge finite entries overflow it, warning)
             bad = [self._names[i] for i in np.nonzero(~np.isfinite(a).all(axis=1))[0]]
-            if bad:
-                raise ValueError(f"action for {', '.join(bad)} is not finite")
+            raise ValueError(f"action for {', '.join(bad)} is not finite")
         obs, rew, terminated, truncated, tau_ref, pen = self._step_batch(a)
         b = self.batch
         terms = b.terms[0].T.copy()  # (7, N)

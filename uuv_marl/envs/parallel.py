@@ -25,11 +25,11 @@ import numpy as np
 from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
-from uuv_marl.envs.batch import BatchEnv
+from uuv_marl.envs.batch import BatchEnv, scenario_with_overrides
 from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM, obs_table
 from uuv_marl.envs.reward import REWARD_BOUND, TERM_NAMES, failure_penalty
 from uuv_marl.residual import TAU_MAX, residual_scale
-from uuv_marl.scenario import Scenario, load_scenario
+from uuv_marl.scenario import Scenario
 from uuv_marl.sim import FAILURES
 
 __all__ = ["FormationParallelEnv", "parallel_env", "env", "raw_env", "RENDER_MODES"]
@@ -121,7 +121,8 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         with τ_max = (2000 N, 5000 N·m, 5000 N·m) by default and τ_lim the scenario's actuator
         limits (∞ if disabled).  Actions outside [−1, 1] are clipped.  The composition is the
         single function of :mod:`uuv_marl.residual`.  A NaN/inf action, an action of the wrong
-        shape, an unknown agent or a missing agent raises ``ValueError`` naming the agent.
+        shape, an unknown agent or a missing agent raises ``ValueError`` naming the agent
+        (``actions`` that are not a dict: ``ValueError`` too).
 
         ## Observation Space
 
@@ -189,10 +190,12 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         ``scenario`` — bundled name (``uuv_marl.list_scenarios()``), ``.toml`` path or
         :class:`~uuv_marl.scenario.Scenario`; ``mode`` — ``"residual"`` | ``"direct"`` |
         ``"reference"``; ``render_mode`` — ``None`` | ``"human"`` | ``"rgb_array"``;
-        ``alpha`` — residual scale α; ``controller`` — reference law, ``"paper"`` | ``"pid"``;
-        ``tau_max`` — action scale; ``**overrides`` — dotted scenario overrides
-        (``duration=60``, ``disturbances__noise__enabled=True``, see
-        :meth:`~uuv_marl.scenario.Scenario.replace`); ``max_cycles`` — truncate after this
+        ``alpha`` — residual scale α in [0, 10]; ``controller`` — reference law, ``"paper"`` |
+        ``"pid"``; ``tau_max`` — action scale, 3 numbers > 0; ``**overrides`` — dotted
+        scenario overrides (``duration=60``, ``disturbances__noise__enabled=True``, see
+        :meth:`~uuv_marl.scenario.Scenario.replace`); an out-of-range ``alpha`` or
+        ``tau_max``, or a keyword that is neither an argument nor a scenario key, raises
+        ``ScenarioError`` (a ``ValueError``) at construction; ``max_cycles`` — truncate after this
         many steps (``None``: the scenario duration); ``flat_info`` — ``True``: infos hold
         only the flat numeric keys (``FLAT_INFO_KEYS``).
 
@@ -234,8 +237,8 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         if not isinstance(flat_info, (bool, np.bool_)):
             raise ValueError(f"flat_info: must be True or False, got {flat_info!r}")
         self.flat_info = bool(flat_info)
-        sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-        self.batch = BatchEnv(sc, 1, mode, alpha, controller, tau_max, **overrides)
+        sc = scenario_with_overrides(scenario, overrides, type(self))
+        self.batch = BatchEnv(sc, 1, mode, alpha, controller, tau_max)
         self.scenario = self.batch.scenario
         self.mode = mode
         self.alpha = float(alpha)
@@ -309,7 +312,7 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         names = self._names
         try:
             arr = np.array([actions[a] for a in names], dtype=np.float64)
-        except (KeyError, ValueError, TypeError):
+        except (KeyError, IndexError, ValueError, TypeError):  # (IndexError: an array)
             arr = None
         if (
             arr is None
@@ -355,7 +358,7 @@ class FormationParallelEnv(ParallelEnv, EzPickle):
         arr = self._actions_array(actions)
         b = self.batch
         tau_ref = b.sim.tau_ref[0].copy()  # τ_ref composed with this step's action
-        obs, rew, term, trunc, _ = b.step(self.np_random, arr[None])
+        obs, rew, term, trunc, _ = b._step(self.np_random, arr[None])  # (checked above)
         names = self._names
         o32 = obs[0]  # float32, a fresh buffer per call (BatchEnv): no copy needed
         r = rew[0].tolist()

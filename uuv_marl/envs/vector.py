@@ -229,7 +229,7 @@ class VehicleVectorEnv(gymnasium.vector.VectorEnv):
         if not np.isfinite(act).all():
             bad = int(np.flatnonzero(~np.isfinite(act).reshape(nv, 3).all(1))[0])
             raise ValueError(f"actions: {self._where(bad)} has a NaN/inf action")
-        _, reward, term, trunc, failure = env.step(self._rng, act)
+        _, reward, term, trunc, failure = env._step(self._rng, act)  # (checked above)
         rew = reward.astype(np.float32).reshape(self.B, self.N)
         if self.reward_scale != 1.0:
             rew *= np.float32(self.reward_scale)

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from uuv_marl.envs.camera import FollowCamera, nice_step
+from uuv_marl.validators import _arg_num
 
 __all__ = ["FormationViewer", "record_episode", "save_episode_gif"]
 
@@ -703,6 +704,19 @@ def record_episode(
     given at ``fps`` (default: real time).  Returns the frames (all in memory: for long
     videos use ``uuv-marl render``, which streams them to the file).
     """
+    if seconds is not None:
+        seconds = _arg_num(seconds, "seconds", "the simulated time to record (None: the whole "
+                           "episode)", gt=0.0)  # fmt: skip
+    if fps is not None:
+        from uuv_marl.envs.video_writer import MAX_FPS
+
+        fps = _arg_num(fps, "fps", "the frame rate (None: real time)", gt=0.0, le=MAX_FPS)
+    if (
+        isinstance(frame_every, bool)
+        or not isinstance(frame_every, (int, np.integer))
+        or (frame_every < 1)
+    ):
+        raise ValueError(f"frame_every: must be an integer >= 1, got {frame_every!r}")
     if getattr(env, "render_mode", None) != "rgb_array":
         raise ValueError("record_episode: create the env with render_mode='rgb_array'")
     base = env.unwrapped

@@ -13,6 +13,8 @@ Imports are lazy so that ``import uuv_marl.rl`` does not pull in torch.
 import os as _os
 import sys as _sys
 
+from uuv_marl._lazy import lazy_exports as _lazy_exports
+
 # SB3 (torch) and the numba kernels each run a thread pool on the same cores; with the
 # default busy-wait policy torch's OpenMP threads spin while the kernels work (measured:
 # 640 vs 33 000 steps/s on 2 cores).  OpenMP reads the policy once, when its runtime
@@ -46,9 +48,5 @@ def torch_threads(want: int) -> int:
 __all__ = ["UUVVecEnv", "OMP_POLICY_MISSED", "torch_threads"]
 
 
-def __getattr__(name):
-    if name == "UUVVecEnv":
-        from uuv_marl.rl.vec_env import UUVVecEnv
-
-        return UUVVecEnv
-    raise AttributeError(name)
+# UUVVecEnv and every public submodule (``uuv_marl.rl.vec_env`` …) load on first access
+__getattr__, __dir__ = _lazy_exports(__name__, {"UUVVecEnv": "vec_env"})

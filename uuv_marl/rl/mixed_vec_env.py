@@ -95,6 +95,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from uuv_marl.envs.batch import BatchEnv
 from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
 from uuv_marl.envs.reward import TERM_NAMES
+from uuv_marl.residual import MODES, check_alpha
 from uuv_marl.rl.vec_env import EMPTY_INFO
 from uuv_marl.scenario import Scenario, load_scenario
 
@@ -227,10 +228,12 @@ class MixedVecEnv(VecEnv):
                         ("coord_weight", coord_weight), ("coord_credit", coord_credit)):  # fmt: skip
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        if mode not in MODES:
+            raise ValueError(f"mode: unknown {mode!r}; allowed: {sorted(MODES)}")
         self.source = source
         self.slot_vehicles = slot_vehicles
         self.mode = mode
-        self.alpha = float(alpha)
+        self.alpha = check_alpha(alpha)
         self.base_gains = base_gains
         self.action_penalty = float(action_penalty)
         self.abs_error_weight = float(abs_error_weight)
@@ -331,7 +334,26 @@ class MixedVecEnv(VecEnv):
         return [int(seed)] * self.num_envs
 
     def step_async(self, actions: np.ndarray) -> None:
-        np.copyto(self._actions, np.asarray(actions).reshape(self.num_envs, 3), casting="unsafe")
+        """``actions`` (Σ N_k, 3); NaN/inf or a wrong size raise ValueError."""
+        a = np.asarray(actions)
+        if a.size != self._actions.size:
+            raise ValueError(
+                f"actions: expected shape ({self.num_envs}, 3), one (3,) action per vehicle of "
+                f"the slots {self.slot_vehicles}, got shape {a.shape}"
+            )
+        np.copyto(self._actions, a.reshape(self.num_envs, 3), casting="unsafe")
+        if not np.isfinite(self._actions).all():
+            rows = np.flatnonzero(~np.isfinite(self._actions).all(axis=1))
+            where = "; ".join(
+                f"row {k} (slot {self._slot_of(k)}, vehicle "
+                f"{k - self.offsets[self._slot_of(k)]}): {self._actions[k].tolist()}"
+                for k in rows[:3]
+            )
+            more = f"; and {rows.size - 3} more" if rows.size > 3 else ""
+            raise ValueError(
+                f"actions: {rows.size} of the {self.num_envs} vehicle actions are not "
+                f"finite: {where}{more}"
+            )
 
     def step_wait(self):
         rng = self._rng
@@ -342,7 +364,7 @@ class MixedVecEnv(VecEnv):
             o0, o1 = self.offsets[k], self.offsets[k + 1]
             act = env.action
             np.copyto(act[0], self._actions[o0:o1])
-            _, reward, terminated, truncated, _ = env.step(rng, act)
+            _, reward, terminated, truncated, _ = env._step(rng, act)  # (checked in step_async)
             r = reward[0].astype(np.float64)
             shape = 0.0
             if self.action_penalty > 0.0:

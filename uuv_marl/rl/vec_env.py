@@ -11,6 +11,8 @@ Action Space
     ``Box(-1, 1, (3,), float32)`` per vehicle: the residual ``a`` in
     ``τ = clip(τ_ref + α a⊙τ_max)`` (``mode="residual"``), or the normalised control in
     ``mode="direct"``; composed by :mod:`uuv_marl.residual` inside the simulator kernel.
+    ``step`` takes (B·N, 3) actions; out-of-range actions are clipped, a NaN/inf action or a
+    wrong size raises ``ValueError`` naming the rows k = b·N + i (environment, vehicle).
 
 Observation Space
     ``Box(-10, 10, (OBS_DIM,), float32)``: the table of :mod:`uuv_marl.envs.observation`.
@@ -45,7 +47,8 @@ Seeding
     the generator is seeded from OS entropy once, at construction.
 
 Arguments
-    ``scenario`` (name, path or Scenario), ``n_envs`` (B), ``mode``, ``alpha``,
+    ``scenario`` (name, path or Scenario), ``n_envs`` (B, an integer >= 1), ``mode``,
+    ``alpha`` (in [0, 10], also settable with ``set_options``),
     ``controller``, ``gains`` (packed gain array for a tuned analytic law), ``seed``, and
     dotted scenario ``overrides`` (e.g. ``{"sim.duration": 1.0}``).
 
@@ -55,6 +58,8 @@ Version History
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -64,6 +69,8 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from uuv_marl.envs.batch import BatchEnv
 from uuv_marl.envs.reward import TERM_NAMES
+from uuv_marl.errors import ScenarioError
+from uuv_marl.residual import check_alpha
 
 __all__ = ["EmptyInfo", "UUVVecEnv", "make_vec_env"]
 
@@ -97,6 +104,31 @@ class EmptyInfo(dict):
 EMPTY_INFO = EmptyInfo()
 
 
+def check_n_envs(n_envs, fld: str = "n_envs") -> int:
+    """``n_envs`` (the number B of batched environments) as an int >= 1, else
+    :class:`~uuv_marl.errors.ScenarioError` (a ValueError) naming ``fld``."""
+    ok = isinstance(n_envs, numbers.Real) and not isinstance(n_envs, (bool, np.bool_))
+    if not ok or not math.isfinite(n_envs) or n_envs != int(n_envs) or n_envs < 1:
+        raise ScenarioError(
+            fld, f"the number of batched environments B must be an integer >= 1, got {n_envs!r}"
+        )
+    return int(n_envs)
+
+
+def put_actions(act: np.ndarray, actions) -> None:
+    """Copy the (B·N, 3) ``actions`` (row k = b·N + i: environment b, vehicle i) into
+    ``act`` (B, N, 3) float64; ValueError with the expected shape for a wrong size.  (NaN/inf
+    entries are refused by :meth:`BatchEnv.step`, naming the rows, before the step.)"""
+    B, N, _ = act.shape
+    a = np.asarray(actions)
+    if a.size != act.size:
+        raise ValueError(
+            f"actions: expected shape ({B * N}, 3), one (3,) action per sub-environment "
+            f"k = b·N + i ({B} environments × {N} vehicles), got shape {a.shape}"
+        )
+    np.copyto(act, a.reshape(act.shape), casting="unsafe")
+
+
 class UUVVecEnv(VecEnv):
     """B batched environments × N vehicles = B·N SB3 sub-environments (see module doc)."""
 
@@ -117,7 +149,7 @@ class UUVVecEnv(VecEnv):
     ):
         self.env = BatchEnv(
             scenario,
-            batch_size=int(n_envs),
+            batch_size=check_n_envs(n_envs),
             mode=mode,
             alpha=alpha,
             controller=controller,
@@ -156,7 +188,7 @@ class UUVVecEnv(VecEnv):
         opts = self._pending_options
         self._pending_options = {}
         if "alpha" in opts:
-            self.env.sim.alpha = float(opts["alpha"])
+            self.env.sim.alpha = check_alpha(opts["alpha"])
 
     # ------------------------------------------------------------------ VecEnv API
     def reset(self) -> np.ndarray:
@@ -188,12 +220,15 @@ class UUVVecEnv(VecEnv):
         bad = sorted(set(options) - set(OPTION_KEYS))
         if bad:
             raise ValueError(f"set_options: unknown option(s) {bad}; allowed: {list(OPTION_KEYS)}")
+        if "alpha" in options:
+            check_alpha(options["alpha"])  # refused now, not at the next reset
         self._pending_options.update(options)
 
     def step_async(self, actions: np.ndarray) -> None:
+        """``actions`` (B·N, 3), row k = b·N + i; a wrong size raises ValueError here, a
+        NaN/inf entry in :meth:`step_wait` (from :meth:`BatchEnv.step`, naming the rows)."""
         # straight into the batch's action buffer (float64; clipped in the kernel)
-        act = self.env.action
-        np.copyto(act, np.asarray(actions).reshape(act.shape), casting="unsafe")
+        put_actions(self.env.action, actions)
 
     def step_wait(self):
         env = self.env
