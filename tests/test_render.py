@@ -383,7 +383,11 @@ def test_render_episode_matches_the_env_and_stops_on_failure(tmp_path):
 
     rep = render_episode("helix3_v0", str(tmp_path / "a.png"), seconds=1.0, seed=5,
                          progress=False)  # fmt: skip
-    assert rep["frames"] == 1 and rep["requested_frames"] == 20 and rep["steps"] == 19
+    assert rep["frames"] == 1 and rep["requested_frames"] == 20
+    # a PNG is the state at t = seconds (20 steps of 0.05 s), not the video's last frame (t = 0.95 s)
+    assert rep["steps"] == 20 and rep["sim_seconds"] == pytest.approx(1.0)
+    gif = render_episode("helix3_v0", str(tmp_path / "a.gif"), seconds=1.0, seed=5, progress=False)
+    assert gif["frames"] == 20 and gif["steps"] == 19  # frame k at t = k / fps
     assert rep["ended"] == ""
     with pytest.raises(ValueError, match="seconds"):
         render_episode("helix3_v0", str(tmp_path / "b.gif"), seconds=1e6, progress=False)

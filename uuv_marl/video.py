@@ -46,8 +46,9 @@ def render_episode(
     """Play ``seconds`` of ``scenario`` (name, path or Scenario) and write ``out``.
 
     Frame ``k`` (k = 0 … round(seconds·fps) − 1) shows the state at the first control step
-    at or after t = k / fps, so the video plays in real time.  A ``.png`` ``out`` gets only
-    the last frame.  The episode stops early if a vehicle fails (the last frame marks it).
+    at or after t = k / fps, so the video plays in real time (its last frame is at
+    t = seconds − 1/fps, shown until t = seconds).  A ``.png`` ``out`` gets one frame, the
+    state at t = ``seconds``.  The episode stops early if a vehicle fails (the last frame marks it).
     Returns a report: frames written, the file, simulated time, the wall times of the
     simulation, the drawing and the encoding and the CPU time of the drawing (s).
     """
@@ -107,6 +108,8 @@ def render_episode(
         with writer:
             for k in range(n_frames):
                 target = int(math.ceil(k / (fps * dt) - 1e-9))
+                if png and k == n_frames - 1:  # the one picture: the state at t = seconds
+                    target = int(round(seconds / dt))
                 t0 = time.perf_counter()
                 while step < target and not ended:
                     act = None
