@@ -126,6 +126,28 @@ def cpu_vendor() -> str | None:
     return cpuinfo_field("vendor_id")
 
 
+def scenario_reference_tree():
+    """The docutils tree that the docs' ``uuv-scenario-reference`` directive
+    (``docs/_ext/uuv_docs.py``) renders, built without Sphinx."""
+    import sys
+    from pathlib import Path
+
+    pytest.importorskip("docutils")
+    ext = str(Path(__file__).resolve().parents[1] / "docs" / "_ext")
+    sys.path.insert(0, ext)
+    try:
+        import uuv_docs
+    finally:
+        sys.path.remove(ext)
+    from docutils import nodes
+
+    machine = type("StateMachine", (), {"reporter": None})()
+    out = uuv_docs.ScenarioReference("uuv-scenario-reference", [], {}, [], 0, 0, "", None, machine)
+    tree = nodes.container()
+    tree.extend(out.run())
+    return tree
+
+
 def load_script(path):
     """Import a repository script (not a package module, e.g. under agents/*/scripts/) by
     its file path."""

@@ -204,18 +204,10 @@ def test_a_new_kind_module_is_all_it_takes(tmp_path, monkeypatch):
 
 
 def test_docs_reference_lists_each_kind_from_the_registry():
-    pytest.importorskip("docutils")
-    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
-    try:
-        import uuv_docs
-    finally:
-        sys.path.remove(str(ROOT / "docs" / "_ext"))
+    from conftest import scenario_reference_tree
     from docutils import nodes
 
-    machine = type("StateMachine", (), {"reporter": None})()
-    out = uuv_docs.ScenarioReference("uuv-scenario-reference", [], {}, [], 0, 0, "", None, machine)
-    tree = nodes.container()
-    tree.extend(out.run())
+    tree = scenario_reference_tree()
     sections = {
         s["ids"][0][len("path-kind-") :]: s
         for s in tree.findall(nodes.section)

@@ -12,7 +12,6 @@ import copy
 import dataclasses
 import math
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -189,18 +188,10 @@ def test_the_start_perturbation_never_moves_the_pitch():
 
 
 def _reference_tables():
-    pytest.importorskip("sphinx")
-    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
-    try:
-        import uuv_docs
-    finally:
-        sys.path.remove(str(ROOT / "docs" / "_ext"))
+    from conftest import scenario_reference_tree
     from docutils import nodes
 
-    machine = type("StateMachine", (), {"reporter": None})()
-    out = uuv_docs.ScenarioReference("uuv-scenario-reference", [], {}, [], 0, 0, "", None, machine)
-    tree = nodes.container()
-    tree.extend(out.run())
+    tree = scenario_reference_tree()
     tables = []
     for table in tree.findall(nodes.table):
         rows = [[e.astext() for e in r.children] for r in table.findall(nodes.row)]

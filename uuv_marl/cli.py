@@ -255,6 +255,19 @@ def _one_line(text: str, width: int = 100) -> str:
     return text if len(text) <= width else text[: width - 1] + "…"
 
 
+def _rows(names, describe) -> list[tuple[str, str]]:
+    """(name, describe(name)) for each name; a file that fails to load is listed as
+    invalid, so that a broken file does not hide the others."""
+    rows = []
+    for name in names:
+        try:
+            desc = describe(name)
+        except Exception as exc:
+            desc = f"(invalid: {_one_line(str(exc), 80)})"
+        rows.append((name, desc))
+    return rows
+
+
 def _suite_rows() -> list[tuple[str, str]]:
     """(name, description) of the bundled evaluation suites (``envs/suites/*.toml``), read
     from their ``[suite]`` table (the suite loader lives in ``uuv_marl.rl.suite``)."""
@@ -264,44 +277,33 @@ def _suite_rows() -> list[tuple[str, str]]:
     for d in _scenario_dirs():
         for f in sorted((d / "suites").glob("*.toml")):
             files.setdefault(f.stem, f)
-    rows = []
-    for name, f in sorted(files.items()):
-        try:
-            with open(f, "rb") as fh:
-                desc = str(tomllib.load(fh)["suite"].get("description", ""))
-        except Exception as exc:  # a broken file should not hide the others
-            desc = f"(invalid: {_one_line(str(exc), 80)})"
-        rows.append((name, desc))
-    return rows
+
+    def describe(name: str) -> str:
+        with open(files[name], "rb") as fh:
+            return str(tomllib.load(fh)["suite"].get("description", ""))
+
+    return _rows(sorted(files), describe)
 
 
 def _scenario_rows() -> list[tuple[str, str]]:
     from .scenario import list_scenarios, load_scenario
 
-    rows = []
-    for name in list_scenarios():
-        try:
-            sc = load_scenario(name)
-            desc = f"{sc.n_vehicles} UUVs, {sc.duration:g} s. {sc.description}"
-        except Exception as exc:  # a broken file should not hide the others
-            desc = f"(invalid: {_one_line(str(exc), 80)})"
-        rows.append((name, desc))
-    return rows
+    def describe(name: str) -> str:
+        sc = load_scenario(name)
+        return f"{sc.n_vehicles} UUVs, {sc.duration:g} s. {sc.description}"
+
+    return _rows(list_scenarios(), describe)
 
 
 def _distribution_rows() -> list[tuple[str, str]]:
     from .distribution import list_distributions, load_distribution
 
-    rows = []
-    for name in list_distributions():
-        try:
-            dist = load_distribution(name)
-            lo, hi = (int(x) for x in dist.ranges["n_vehicles"])
-            desc = f"{lo}-{hi} UUVs per draw. {dist.description}"
-        except Exception as exc:  # a broken file should not hide the others
-            desc = f"(invalid: {_one_line(str(exc), 80)})"
-        rows.append((name, desc))
-    return rows
+    def describe(name: str) -> str:
+        dist = load_distribution(name)
+        lo, hi = (int(x) for x in dist.ranges["n_vehicles"])
+        return f"{lo}-{hi} UUVs per draw. {dist.description}"
+
+    return _rows(list_distributions(), describe)
 
 
 def _run_scenarios(args: argparse.Namespace) -> int:
