@@ -90,7 +90,7 @@ COMMANDS: list[Command] = [
     Command(
         "ensemble",
         "combine gated residual agents (train --distribution) into one averaged agent",
-        "uuv_marl.rl.train_cli:add_ensemble_parser",
+        "uuv_marl.rl.gated:add_parser",
     ),
     Command(
         "tune", "search the analytic law's gains on training seeds", "uuv_marl.rl.tune:add_parser"

@@ -611,8 +611,14 @@ def _member_config(md: str) -> dict:
     residual agent (``uuv-marl train --distribution``)."""
     from uuv_marl.rl import agent_files as AF
 
-    with open(os.path.join(md, AF.CONFIG)) as f:
-        c = json.load(f)
+    cfg_file = os.path.join(md, AF.CONFIG)
+    if not os.path.isfile(cfg_file):
+        raise ValueError(f"{md}: not an agent directory (no config.json)")
+    try:
+        with open(cfg_file) as f:
+            c = json.load(f)
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{cfg_file}: not a readable agent config ({exc})") from exc
     if (c.get("agent") or {}).get("kind") != AGENT_KIND:
         raise ValueError(f"{md}: not a gated residual agent (train --distribution); "
                          "ensemble members must be")  # fmt: skip
@@ -702,22 +708,35 @@ def write_ensemble(
         raise ValueError("ensemble: give at least one member directory")
     gate = dict(gate or {})
     disagree_scale = _check_disagree(disagree_scale)
-    bad = sorted(set(gate) - set(OUTPUT_STAGE_KEYS))
-    if bad:
-        raise ValueError(
-            f"ensemble gate: {bad} cannot be changed after training (they change the policy's "
-            f"input); allowed: {list(OUTPUT_STAGE_KEYS)}"
-        )
+    allowed = ", ".join(OUTPUT_STAGE_KEYS)
+    fields = set(GateConfig.__dataclass_fields__) - {"kind"}
+    for key in gate:
+        if key not in fields:
+            raise ValueError(f"--gate {key}: unknown gate setting {key!r}; allowed: {allowed}")
+        if key not in OUTPUT_STAGE_KEYS:
+            raise ValueError(
+                f"--gate {key}: cannot be changed after training (it changes the policy's "
+                f"input); allowed: {allowed}"
+            )
+    # every member and the gate values in each are checked before anything is written
+    configs = [_member_config(m) for m in members]
+    if gate:
+        for m, c in zip(members, configs, strict=True):
+            try:
+                GateConfig.from_dict({**c["agent"], **gate})
+            except ValueError as exc:
+                raise ValueError(f"--gate: {exc} (member {m})") from exc
     if base_gains is not None:
         from uuv_marl.rl.tune import gains_from_json
         from uuv_marl.scenario import load_scenario
 
+        if not os.path.isfile(base_gains):
+            raise ValueError(f"--base-gains: file not found: {base_gains}")
         with open(base_gains) as f:
             gains_from_json(load_scenario("paper_v0"), json.load(f))  # checks the values
     os.makedirs(out, exist_ok=True)
     names = []
-    for k, m in enumerate(members):
-        c = _member_config(m)
+    for k, (m, c) in enumerate(zip(members, configs, strict=True)):
         name = f"member{k}"
         dst = os.path.join(out, name)
         os.makedirs(dst, exist_ok=True)
@@ -783,21 +802,44 @@ def add_parser(subparsers):
     return p
 
 
+def _created_root(path: str) -> str | None:
+    """The outermost directory that ``os.makedirs(path)`` would create (None if ``path``
+    exists)."""
+    path = os.path.abspath(path)
+    if os.path.exists(path):
+        return None
+    root = path
+    while not os.path.exists(os.path.dirname(root)):
+        root = os.path.dirname(root)
+    return root
+
+
 def _run_ensemble(args) -> int:
+    import shutil
+
     from uuv_marl.cli_types import parse_sets
     from uuv_marl.errors import CLIError
 
-    for m in args.members:
-        if not os.path.isfile(os.path.join(m, "config.json")):
-            raise CLIError(f"{m}: not an agent directory (no config.json)")
-    gate = parse_sets(args.gate, "--gate")  # values are checked by GateConfig.from_dict
-    if args.base_gains is not None and not os.path.isfile(args.base_gains):
-        raise CLIError(f"--base-gains: file not found: {args.base_gains}")
+    gate = parse_sets(args.gate, "--gate")  # keys and values are checked by write_ensemble
+    new_root = _created_root(args.out)
+    before = set(os.listdir(args.out)) if new_root is None and os.path.isdir(args.out) else None
     try:
         cfg = write_ensemble(
             args.out, list(args.members), gate, args.disagree_scale, args.base_gains
         )
-    except ValueError as exc:
-        raise CLIError(str(exc)) from exc
+    except BaseException as exc:
+        # remove what this run created; a directory that existed keeps its old entries
+        if new_root is not None:
+            shutil.rmtree(new_root, ignore_errors=True)
+        elif before is not None and os.path.isdir(args.out):
+            for name in sorted(set(os.listdir(args.out)) - before):
+                p = os.path.join(args.out, name)
+                if os.path.isdir(p) and not os.path.islink(p):
+                    shutil.rmtree(p, ignore_errors=True)
+                else:
+                    os.remove(p)
+        if isinstance(exc, ValueError):
+            raise CLIError(str(exc)) from exc
+        raise
     print(f"wrote {args.out}: ensemble of {len(cfg['members'])} members")
     return 0
