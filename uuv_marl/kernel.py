@@ -2,7 +2,7 @@
 
 One call advances every (environment, vehicle) pair by one 20 Hz control period.  It is
 the only place that glues the per-equation kernels together, and the phase sequence is
-written once, in :func:`_step_impl`.  Per environment, in order (each switched by a flag):
+written once, in :func:`_env_impl`.  Per environment, in order (each switched by a flag):
 
 1. processes (:func:`env_processes`): the disturbance processes driven by random numbers
    drawn beforehand in Python (Gauss-Markov ocean current, communication delay line and
@@ -23,14 +23,15 @@ Arguments are grouped (no function takes more than 20): the written arrays in
 :class:`State`, this step's random numbers in :class:`Draws`, the read-only
 :class:`Model`, :class:`Bank` (paths) and :class:`Graph` NamedTuples, a float
 configuration vector (``K_*`` indices) and an int flag vector (``I_*``).  Every tuple is
-unpacked into locals before the ``prange`` loop: numba loses writes through a tuple
-inside it, and reads through a tuple argument there are several times slower.
+unpacked into locals in :func:`_env_impl`, which runs outside any ``prange`` body: numba
+loses writes through a tuple inside one, and reads through a tuple argument there are
+several times slower.
 
-Each compilation is one Python function compiled twice (:func:`compile_twins`): with
-``parallel=True`` (``prange`` over environments) and serially (no thread-pool launch:
-faster for a handful of environments).  Environments are independent, so both give
-bit-identical results.  With ``NUMBA_DISABLE_JIT=1`` the very same code runs as plain
-Python.
+Each compilation (:func:`compile_step`) compiles the body :func:`_env_impl` once and two
+twins around it: a parallel one (``prange`` over environments) and a serial one (no
+thread-pool launch: faster for a handful of environments).  Environments are independent,
+so both give bit-identical results.  With ``NUMBA_DISABLE_JIT=1`` the very same code runs
+as plain Python.
 """
 
 from __future__ import annotations
@@ -237,26 +238,32 @@ def no_outputs(b, view, model, bank, graph, gam, o0, o1, o2, o3, o4, o5, o6, e0,
     return
 
 
-#: The outputs stage :func:`_step_impl` calls; each compilation binds its own
+#: The outputs stage :func:`_env_impl` calls; each compilation binds its own
 #: (:func:`compile_step`).
 OUTPUTS = no_outputs
 
 
-def _step_impl(S, act, R, model, bank, graph, cfg, flags, active, t, steps, outputs, end0,
-               end1, out_config):  # fmt: skip
-    """Advance (or just re-measure) every ``active`` (B,) environment in place: phases
-    1-3 of the module docstring (each switched by ``flags``), then t += dt, steps += 1
-    (with phase 1), then the outputs stage (``flags[I_SCORE]`` / ``flags[I_OBSERVE]``).
+def _env_impl(lo, hi, S, act, R, model, bank, graph, cfg, flags, active, t, steps, outputs,
+              end0, end1, out_config):  # fmt: skip
+    """Advance (or just re-measure) in place every ``active`` environment b in
+    [``lo``, ``hi``): phases 1-3 of the module docstring (each switched by ``flags``),
+    then t += dt, steps += 1 (with phase 1), then the outputs stage (``flags[I_SCORE]`` /
+    ``flags[I_OBSERVE]``).
 
     ``S`` :class:`State`, ``act`` (B, N, 3) actions (the clipped ones are stored back when
     scoring), ``R`` :class:`Draws`, ``model`` :class:`Model`, ``bank`` :class:`Bank`,
-    ``graph`` :class:`Graph`, ``cfg`` (N_CFG,) float, ``flags`` (N_FLAGS,) int64; the
-    per-environment t (B,) float and steps (B,) int64.  ``outputs``: the seven arrays
-    (B, N, …) the outputs stage writes, ``end0``, ``end1`` its two per-environment (B,) ones,
-    ``out_config`` its read-only configuration (opaque here: the simulator passes
-    :data:`NO_OUTPUTS`).  Every tuple is unpacked before the ``prange`` loop (numba loses
-    writes through a tuple inside it), and no written (B,) array comes from a tuple.
-    """
+    ``graph`` :class:`Graph`, ``cfg`` (N_CFG,) float, ``flags`` (N_FLAGS,) int64,
+    ``active`` (B,) bool; the per-environment t (B,) float and steps (B,) int64.
+    ``outputs``: the seven arrays (B, N, …) the outputs stage writes, ``end0``, ``end1``
+    its two per-environment (B,) ones, ``out_config`` its read-only configuration (opaque
+    here: the simulator passes :data:`NO_OUTPUTS`).
+
+    It is compiled once per outputs stage (:func:`compile_step`), serially, as a function
+    of its own that both twins call: the serial twin once over all environments, the
+    parallel one once per environment inside its ``prange``.  The parallel compilation
+    then only outlines a loop around one call (cold compile of the environment step's
+    parallel twin 220 s → 6 s, measured 2026-12-24), and none of this runs inside a
+    ``prange`` body, where numba loses writes through a tuple."""
     eta, nu, C, D, Pplant, cur, cur_mean, gm, recv, hist, ce, gam, tau_ref, tau_out = S
     noise, gm_z, drop = R
     Pm, G, sigma, tau_max, tau_lim = model
@@ -279,7 +286,7 @@ def _step_impl(S, act, R, model, bank, graph, cfg, flags, active, t, steps, outp
     do_control = flags[I_CONTROL] != 0
     score = flags[I_SCORE] != 0
     observe = flags[I_OBSERVE] != 0
-    for b in prange(eta.shape[0]):
+    for b in range(lo, hi):
         if not active[b]:
             continue
         if do_proc:
@@ -299,6 +306,30 @@ def _step_impl(S, act, R, model, bank, graph, cfg, flags, active, t, steps, outp
             OUTPUTS(b, view, (Pm, G, sigma, tau_max, tau_lim), (br, kd, cf, ns), (A, deg, ell),
                     gam, o0, o1, o2, o3, o4, o5, o6, end0, end1, out_config, score,
                     observe)  # fmt: skip
+
+
+#: The per-environment body the twins call; each compilation binds its own compiled copy
+#: of :func:`_env_impl` (:func:`compile_step`).
+ENV = _env_impl
+
+
+def _step_parallel_impl(S, act, R, model, bank, graph, cfg, flags, active, t, steps, outputs,
+                        end0, end1, out_config):  # fmt: skip
+    """The parallel twin: :func:`_env_impl` (global ``ENV``) for one environment per
+    ``prange`` iteration; arguments as there.  The tuples are only passed on, never indexed
+    inside the loop."""
+    for b in prange(active.shape[0]):
+        # int64 bounds (the prange index is uint64), so ENV has one signature for both twins
+        lo = np.int64(b)
+        ENV(lo, lo + 1, S, act, R, model, bank, graph, cfg, flags, active, t, steps, outputs,
+            end0, end1, out_config)  # fmt: skip
+
+
+def _step_serial_impl(S, act, R, model, bank, graph, cfg, flags, active, t, steps, outputs,
+                      end0, end1, out_config):  # fmt: skip
+    """The serial twin: :func:`_env_impl` (global ``ENV``) once over all environments."""
+    ENV(np.int64(0), np.int64(active.shape[0]), S, act, R, model, bank, graph, cfg, flags,
+        active, t, steps, outputs, end0, end1, out_config)  # fmt: skip
 
 
 def _named_copy(fn, name, env=None):
@@ -327,31 +358,31 @@ class _NoAliasCompiler(CompilerBase):
         return [DefaultPassBuilder.define_nopython_pipeline(self.state)]
 
 
-def compile_twins(fn, name: str, env=None, noalias: bool = True):
-    """(parallel, serial) compilations of the Python function ``fn`` (see module doc), with
-    the extra globals ``env``; ``noalias=False`` compiles the serial twin without the
-    noalias flag (only to measure its gain: ``uuv-marl bench``, ``serial_noalias_gain``)."""
-    # Both twins: numpy error model (no zero-division checks) and no reference counting
-    # (NRT off: the kernels allocate nothing, and the incref / decref pairs of every array
-    # view made the serial loop ~2x slower per environment; in the parallel one both
-    # threads also contend for the same atomic reference counts).  Measured at 4096 envs
-    # on 2 cores: ~10 % from the error model, ~10 % from NRT off.
-    par = njit(cache=True, parallel=True, error_model="numpy", _nrt=False)(
-        _named_copy(fn, f"{name}_parallel", env)
-    )
-    # The serial twin also gets noalias arrays (parallel=True gives its outlined body that).
-    pipeline = {"pipeline_class": _NoAliasCompiler} if noalias else {}
-    ser = njit(cache=True, error_model="numpy", _nrt=False, **pipeline)(
-        _named_copy(fn, f"{name}_seq", env)
-    )
-    return par, ser
-
-
 def compile_step(outputs, name: str, noalias: bool = True):
     """The (parallel, serial) twins of the fused step whose outputs stage is the compiled
     function ``outputs`` (same signature as :func:`no_outputs`, ``inline="always"``).
-    ``name`` names the cache files: one name per outputs stage (and per ``noalias``)."""
-    return compile_twins(_step_impl, name, {"OUTPUTS": outputs}, noalias)
+    ``name`` names the cache files: one name per outputs stage (and per ``noalias``).
+
+    The body :func:`_env_impl` is compiled once, serially, with ``noalias`` array
+    arguments (``noalias=False`` compiles it without, only to measure the flag's gain:
+    ``uuv-marl bench``, ``serial_noalias_gain``); the twins are the loops around it.
+    Everything is compiled with the numpy error model (no zero-division checks) and
+    without reference counting (NRT off: the kernels allocate nothing, and the incref /
+    decref pairs of every array view made the serial loop ~2x slower per environment; in
+    the parallel one both threads also contend for the same atomic reference counts;
+    measured at 4096 envs on 2 cores: ~10 % from the error model, ~10 % from NRT off)."""
+    pipeline = {"pipeline_class": _NoAliasCompiler} if noalias else {}
+    env = njit(cache=True, error_model="numpy", _nrt=False, **pipeline)(
+        _named_copy(_env_impl, f"{name}_env", {"OUTPUTS": outputs})
+    )
+    glb = {"ENV": env}
+    par = njit(cache=True, parallel=True, error_model="numpy", _nrt=False)(
+        _named_copy(_step_parallel_impl, f"{name}_parallel", glb)
+    )
+    ser = njit(cache=True, error_model="numpy", _nrt=False, **pipeline)(
+        _named_copy(_step_serial_impl, f"{name}_seq", glb)
+    )
+    return par, ser
 
 
 #: The simulator's step: the fused step without outputs.
