@@ -162,6 +162,48 @@ def test_train_set_bad_gate_is_a_one_line_error(item, words, tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    "item, words",
+    [("n_steps=abc", ("--set n_steps: expected an integer", "128", "'abc'")),
+     ("n_steps=12.5", ("expected an integer", "12.5")),
+     ("slot_vehicles=3", ("--set slot_vehicles: expected a list", "[2, 3")),
+     ("learning_rate=fast", ("expected a number or lin_<number>", "'fast'")),
+     ("normalize=3", ("--set normalize: expected a table", "norm_obs")),
+     ("zero_init=1", ("expected true or false",)),
+     ("gamma=high", ("--set gamma: expected a number", "0.99"))],
+)  # fmt: skip
+def test_train_set_value_of_the_wrong_kind_is_refused_before_writing(item, words, tmp_path,
+                                                                       capsys):  # fmt: skip
+    """A --set value must be of the kind of the value it replaces (the block's, else PPO's
+    default); before the check, n_steps=abc reached PPO(...) after the output was written."""
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "run"
+    argv = ["train", "--distribution", "mixed_v0", "--timesteps", "10", "--out", str(out)]
+    assert main([*argv, "--set", item]) == 2
+    err = _one_line_error(capsys)
+    assert all(w in err for w in words), err
+    assert not out.exists()
+
+
+def test_set_values_of_the_right_kind_pass_the_check():
+    pytest.importorskip("stable_baselines3")
+    from uuv_marl.rl.train_mixed import check_override_types
+
+    base = {
+        "n_steps": 128,
+        "gamma": 0.99,
+        "slot_vehicles": [2, 3],
+        "max_wall_s": 2900,
+        "normalize": {"norm_obs": True},
+    }
+    check_override_types(
+        base,
+        {"n_steps": 256, "gamma": 1, "slot_vehicles": [4], "normalize": False,
+         "learning_rate": "lin_3e-4", "clip_range": 0.1, "target_kl": 0.02, "init_from": "x",
+         "max_wall_s": 1800.5, "eval_freq": 1e6, "seed_unknown_to_ppo": "x"},
+    )  # fmt: skip
+
+
 def test_config_error_is_a_user_error_and_a_value_error():
     from uuv_marl import errors
 

@@ -357,9 +357,11 @@ def test_render_command_writes_requested_frames_mp4(tmp_path, capsys):
     assert tuple(meta["size"]) == (640, 480) and meta["fps"] == 10
     text = capsys.readouterr().out
     assert "drew 15 frames" in text and "simulated 1.40 s (28 steps)" in text
+    # the video lasts 1.5 s although its last frame shows t = 1.40 s
+    assert "(15 frames, 10 fps: 1.50 s of video, the last frame at t = 1.40 s)" in text
 
 
-def test_render_command_gif_and_png(tmp_path):
+def test_render_command_gif_and_png(tmp_path, capsys):
     from PIL import Image
 
     from uuv_marl.cli import main
@@ -375,6 +377,7 @@ def test_render_command_gif_and_png(tmp_path):
                  "--no-progress", "--no-info"]) == 0  # fmt: skip
     with Image.open(png) as im:
         assert im.format == "PNG" and im.size == (640, 480)
+    assert f"wrote {png} (1 frame: t = 1.00 s)" in capsys.readouterr().out
 
 
 def test_render_episode_matches_the_env_and_stops_on_failure(tmp_path):

@@ -305,5 +305,11 @@ def _run(args: argparse.Namespace) -> int:
         f" ({1e3 * rep['wall_render_s'] / n:.1f} ms/frame, CPU {rep['cpu_render_s']:.2f} s);"
         f" encoded in {rep['wall_encode_s']:.2f} s"
     )
-    print(f"wrote {rep['path']} ({frames}, {rep['fps']:g} fps)")
+    if rep["frames"] > 1:  # a video plays each frame for 1/fps: its length is frames/fps
+        length = f": {rep['frames'] / rep['fps']:.2f} s of video, the last frame at t = "
+        print(
+            f"wrote {rep['path']} ({frames}, {rep['fps']:g} fps{length}{rep['sim_seconds']:.2f} s)"
+        )
+    else:
+        print(f"wrote {rep['path']} ({frames}: t = {rep['sim_seconds']:.2f} s)")
     return 0

@@ -173,23 +173,27 @@ def _check_rng(rng, where: str) -> None:
         )
 
 
-def nonfinite_actions(act: np.ndarray) -> str:
-    """Description of the non-finite rows of ``act`` (B, N, 3) for an error message ("" if
-    every entry is finite): how many, and the first ones as row k = b·N + i (environment b,
-    vehicle i) with their values."""
-    ok = np.isfinite(act).all(axis=2)
+def nonfinite_rows(flat: np.ndarray, label, layout: str) -> str:
+    """Description of the non-finite rows of the (K, 3) actions ``flat`` for an error
+    message ("" if every entry is finite): how many of the K, and the first three as
+    "row k (``label(k)``): values"; ``layout`` says how rows are numbered."""
+    ok = np.isfinite(flat).all(axis=1)
     if ok.all():
         return ""
-    B, N = ok.shape
     rows = np.flatnonzero(~ok)
-    flat = act.reshape(B * N, 3)
-    shown = "; ".join(
-        f"row {k} (environment {k // N}, vehicle {k % N}): {flat[k].tolist()}" for k in rows[:3]
-    )
+    shown = "; ".join(f"row {k} ({label(int(k))}): {flat[k].tolist()}" for k in rows[:3])
     more = f"; and {rows.size - 3} more" if rows.size > 3 else ""
-    return (
-        f"{rows.size} of the {B * N} vehicle actions (row k = b·N + i, {B} environments × {N} "
-        f"vehicles) are not finite: {shown}{more}"
+    return f"{rows.size} of the {ok.size} vehicle actions ({layout}) are not finite: {shown}{more}"
+
+
+def nonfinite_actions(act: np.ndarray) -> str:
+    """:func:`nonfinite_rows` of ``act`` (B, N, 3), rows k = b·N + i (environment b,
+    vehicle i)."""
+    B, N, _ = act.shape
+    return nonfinite_rows(
+        act.reshape(B * N, 3),
+        lambda k: f"environment {k // N}, vehicle {k % N}",
+        f"row k = b·N + i, {B} environments × {N} vehicles",
     )
 
 

@@ -92,11 +92,11 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from uuv_marl.envs.batch import BatchEnv
+from uuv_marl.envs.batch import BatchEnv, nonfinite_rows
 from uuv_marl.envs.observation import OBS_CLIP, OBS_DIM
 from uuv_marl.envs.reward import TERM_NAMES
 from uuv_marl.residual import MODES, check_alpha
-from uuv_marl.rl.vec_env import EMPTY_INFO
+from uuv_marl.rl.vec_env import EMPTY_INFO, copy_actions
 from uuv_marl.scenario import Scenario, load_scenario
 
 _COORD = TERM_NAMES.index("coordination")
@@ -335,25 +335,14 @@ class MixedVecEnv(VecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         """``actions`` (Σ N_k, 3); NaN/inf or a wrong size raise ValueError."""
-        a = np.asarray(actions)
-        if a.size != self._actions.size:
-            raise ValueError(
-                f"actions: expected shape ({self.num_envs}, 3), one (3,) action per vehicle of "
-                f"the slots {self.slot_vehicles}, got shape {a.shape}"
-            )
-        np.copyto(self._actions, a.reshape(self.num_envs, 3), casting="unsafe")
-        if not np.isfinite(self._actions).all():
-            rows = np.flatnonzero(~np.isfinite(self._actions).all(axis=1))
-            where = "; ".join(
-                f"row {k} (slot {self._slot_of(k)}, vehicle "
-                f"{k - self.offsets[self._slot_of(k)]}): {self._actions[k].tolist()}"
-                for k in rows[:3]
-            )
-            more = f"; and {rows.size - 3} more" if rows.size > 3 else ""
-            raise ValueError(
-                f"actions: {rows.size} of the {self.num_envs} vehicle actions are not "
-                f"finite: {where}{more}"
-            )
+        copy_actions(self._actions, actions, f"vehicle of the slots {self.slot_vehicles}")
+        bad = nonfinite_rows(
+            self._actions,
+            lambda k: f"slot {self._slot_of(k)}, vehicle {k - self.offsets[self._slot_of(k)]}",
+            "row k: vehicle k of the slots in order",
+        )
+        if bad:
+            raise ValueError(f"actions: {bad}")
 
     def step_wait(self):
         rng = self._rng

@@ -370,8 +370,8 @@ def _check_sets(sets: dict, hyperparams: str | None, distribution: str | None) -
     hp_path = str(hyperparams or AF.hyperparams_file("ppo"))
     if not os.path.exists(hp_path):
         raise FileNotFoundError(f"--hyperparams: file not found: {hp_path}")
-    hp = merge_overrides(load_hyperparams(hp_path, distribution or "mixed_v0"), sets)
-    check_hyperparams(hp, sets, hp_path)
+    block = load_hyperparams(hp_path, distribution or "mixed_v0")
+    check_hyperparams(merge_overrides(block, sets), sets, hp_path, block)
 
 
 def _hp_with(args, scenario) -> str:

@@ -82,10 +82,80 @@ def merge_overrides(hp: dict, overrides: dict | None) -> dict:
     return hp
 
 
-def check_hyperparams(hp: dict, overrides: dict | None = None, source: str = ""):
+#: Keys that take a number or an rl-zoo ``lin_<x>`` schedule string
+_SCHEDULE_KEYS = ("learning_rate", "clip_range")
+#: Numeric keys that must be whole numbers (1e6 is fine, 12.5 is not)
+_INTEGER_KEYS = (
+    "n_timesteps", "n_envs", "n_steps", "batch_size", "n_epochs", "eval_freq", "eval_episodes",
+    "eval_seed0", "checkpoint_freq", "critic_warmup_steps", "slot_repeats", "select_scenarios",
+    "select_episodes", "sde_sample_freq", "stats_window_size", "verbose",
+)  # fmt: skip
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _expected_kind(key: str, old: Any, v: Any) -> str | None:
+    """None if ``v`` may replace ``old`` under ``key``, else the kind it must have."""
+    if key in _SCHEDULE_KEYS:
+        if _is_number(v):
+            return None
+        if isinstance(v, str) and v.startswith("lin_"):
+            try:
+                float(v[4:])
+                return None
+            except ValueError:
+                pass
+        return "a number or lin_<number>"
+    if key in _INTEGER_KEYS:
+        return None if _is_number(v) and float(v).is_integer() else "an integer"
+    if isinstance(old, bool):
+        return None if isinstance(v, bool) else "true or false"
+    if _is_number(old):
+        return None if _is_number(v) else "a number"
+    if isinstance(old, str):
+        return None if isinstance(v, str) else "a string"
+    if isinstance(old, (list, tuple)):
+        return None if isinstance(v, (list, tuple)) else "a list"
+    if isinstance(old, dict):  # normalize: VecNormalize kwargs or false
+        return None if isinstance(v, dict) or (key == "normalize" and v is False) else "a table"
+    return None  # no value to compare with (None, a PPO default that is not a plain value)
+
+
+def check_override_types(base: dict, overrides: dict) -> None:
+    """Each top-level ``--set`` value must be of the kind of the value it replaces: the
+    hyperparameter block's, else SB3 ``PPO``'s default (a number stays a number — a whole
+    one for counts such as ``n_steps`` —, true/false a bool, a string a string, a list a
+    list; ``learning_rate`` and ``clip_range`` also take ``lin_<x>``, ``normalize`` also
+    false); ``null`` is always allowed.  Raises :class:`~uuv_marl.errors.ConfigError` naming
+    the key, the kind and the value it replaces."""
+    import inspect
+
+    from stable_baselines3 import PPO
+
+    from uuv_marl.errors import ConfigError
+
+    ppo = inspect.signature(PPO.__init__).parameters
+    for k, v in overrides.items():
+        if v is None:
+            continue
+        old = base[k] if k in base else getattr(ppo.get(k), "default", None)
+        if old is inspect.Parameter.empty:
+            old = None
+        kind = _expected_kind(k, old, v)
+        if kind is not None:
+            raise ConfigError(f"--set {k}: expected {kind} (it replaces {old!r}), got {v!r}")
+
+
+def check_hyperparams(
+    hp: dict, overrides: dict | None = None, source: str = "", base: dict | None = None
+):
     """Check a merged hyperparameter block of mixed training before anything is written:
-    every key known (:func:`hyperparameter_keys`), ``mode`` residual, the ``prioritized``
-    keys and the gate (:class:`~uuv_marl.rl.gated.GateConfig`).  Raises
+    every key known (:func:`hyperparameter_keys`), the ``overrides`` of the right kind
+    (:func:`check_override_types` against ``base``, the block before the overrides, if
+    given), ``mode`` residual, the ``prioritized`` keys and the gate
+    (:class:`~uuv_marl.rl.gated.GateConfig`).  Raises
     :class:`~uuv_marl.errors.ConfigError` naming the key (and where it came from:
     ``overrides``, i.e. ``--set``, or ``source``) and the allowed keys or range; returns the
     GateConfig."""
@@ -104,6 +174,8 @@ def check_hyperparams(hp: dict, overrides: dict | None = None, source: str = "")
         raise ConfigError(
             f"unknown hyperparameter {k!r} (from {origin(k)}); allowed keys: {', '.join(allowed)}"
         )
+    if base is not None:
+        check_override_types(base, overrides)
     if hp.get("mode", "residual") != "residual":
         raise ConfigError(
             f"mode: only 'residual' is supported by train --distribution, got "
@@ -336,8 +408,9 @@ def train_mixed(
     hp_path = str(hyperparams or AF.hyperparams_file("ppo"))  # package data, never the cwd
     if not os.path.exists(hp_path):
         raise FileNotFoundError(f"hyperparameter file not found: {hp_path}")
-    hp = merge_overrides(load_hyperparams(hp_path, distribution or "mixed_v0"), hp_overrides)
-    gate_cfg = check_hyperparams(hp, hp_overrides, hp_path)  # before anything is written
+    block = load_hyperparams(hp_path, distribution or "mixed_v0")
+    hp = merge_overrides(block, hp_overrides)
+    gate_cfg = check_hyperparams(hp, hp_overrides, hp_path, block)  # before anything is written
     hp_used = dict(hp)
     plr = hp.get("prioritized")
     if plr:

@@ -115,18 +115,26 @@ def check_n_envs(n_envs, fld: str = "n_envs") -> int:
     return int(n_envs)
 
 
-def put_actions(act: np.ndarray, actions) -> None:
-    """Copy the (B·N, 3) ``actions`` (row k = b·N + i: environment b, vehicle i) into
-    ``act`` (B, N, 3) float64; ValueError with the expected shape for a wrong size.  (NaN/inf
-    entries are refused by :meth:`BatchEnv.step`, naming the rows, before the step.)"""
-    B, N, _ = act.shape
+def copy_actions(dst: np.ndarray, actions, per: str) -> None:
+    """Copy ``actions`` (any shape with ``dst.size`` entries) into the float64 ``dst``;
+    ValueError naming the expected shape (K, 3), one (3,) action per ``per``, otherwise.
+    (NaN/inf entries are refused before the step, naming the rows:
+    :func:`uuv_marl.envs.batch.nonfinite_rows`.)"""
     a = np.asarray(actions)
-    if a.size != act.size:
+    if a.size != dst.size:
         raise ValueError(
-            f"actions: expected shape ({B * N}, 3), one (3,) action per sub-environment "
-            f"k = b·N + i ({B} environments × {N} vehicles), got shape {a.shape}"
+            f"actions: expected shape ({dst.size // 3}, 3), one (3,) action per {per}, "
+            f"got shape {a.shape}"
         )
-    np.copyto(act, a.reshape(act.shape), casting="unsafe")
+    np.copyto(dst, a.reshape(dst.shape), casting="unsafe")
+
+
+def put_actions(act: np.ndarray, actions) -> None:
+    """:func:`copy_actions` of the (B·N, 3) ``actions`` (row k = b·N + i: environment b,
+    vehicle i) into ``act`` (B, N, 3)."""
+    B, N, _ = act.shape
+    per = f"sub-environment k = b·N + i ({B} environments × {N} vehicles)"
+    copy_actions(act, actions, per)
 
 
 class UUVVecEnv(VecEnv):
