@@ -365,3 +365,34 @@ def test_lazy_submodule_attribute_in_process(monkeypatch):
     assert uuv_marl.envs.reward.REWARD_BOUND == 1e7
     with pytest.raises(AttributeError, match="has no attribute 'no_such_module'"):
         uuv_marl.no_such_module  # noqa: B018
+
+
+# ------------------------------------------------------------------ BatchSim used directly
+@pytest.mark.parametrize(
+    "kw, pattern",
+    [({"batch_size": 2.5}, r"^batch_size: must be an integer >= 1, got 2\.5"),
+     ({"batch_size": True}, r"^batch_size: .*got True"),
+     ({"batch_size": 0}, r"^batch_size: .*got 0"),
+     ({"alpha": float("nan")}, r"^alpha: .*\[0, 10\], got nan"),
+     ({"tau_max": (1.0, -2.0, 3.0)}, r"^tau_max: .*entry 1"),
+     ({"gains": np.zeros((4, 52))}, r"^gains: expected a float array of shape \(5, 52\).*\(4, 52\)"),
+     ({"gains": np.full((5, 52), np.nan)}, r"^gains: entry \[0, 0\] is nan")],
+)  # fmt: skip
+def test_batch_sim_refuses_bad_arguments_naming_them(kw, pattern):
+    """BatchSim is public (the simulator without the env layer): its arguments are checked
+    where they are used, so BatchEnv and direct users get the same messages (before, a
+    batch_size of 2.5 ran 2 environments and NaN gains ran NaN episodes)."""
+    from uuv_marl.sim import BatchSim
+
+    with pytest.raises(ValueError, match=pattern):
+        BatchSim("paper_v0", **kw)
+
+
+def test_batch_sim_accepts_numpy_integers_and_packed_gains():
+    from uuv_marl.control.layout import pack_gains
+    from uuv_marl.scenario import load_scenario
+    from uuv_marl.sim import BatchSim
+
+    sc = load_scenario("paper_v0")
+    s = BatchSim(sc, np.int64(3), gains=pack_gains(sc))
+    assert s.B == 3 and s.G.dtype == np.float64

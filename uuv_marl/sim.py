@@ -32,13 +32,31 @@ from uuv_marl.kernel import (  # noqa: F401  (FAILURES, F_* are re-exported)
 )
 from uuv_marl.paths import Path, PathBank
 from uuv_marl.paths import build_paths as _build_paths
-from uuv_marl.residual import MODES, TAU_MAX
+from uuv_marl.residual import MODES, TAU_MAX, check_alpha, check_tau_max
 from uuv_marl.scenario import Scenario, load_scenario
 
 
 def build_paths(scenario: Scenario) -> list[Path]:
     """The path of every vehicle of ``scenario`` (:func:`uuv_marl.paths.build_paths`)."""
     return _build_paths(scenario.vehicles)
+
+
+def _check_gains(gains, n_vehicles: int) -> np.ndarray:
+    """Packed gains ``G`` (n_vehicles, NG) as a float64 array without NaN, or ValueError
+    naming ``gains``, the expected shape and where such arrays come from."""
+    G = np.asarray(gains)
+    want = (n_vehicles, L.NG)
+    if G.shape != want or not np.issubdtype(G.dtype, np.number):
+        raise ValueError(
+            f"gains: expected a float array of shape {want} (one packed row per vehicle: "
+            f"uuv_marl.control.layout.pack_gains, or uuv_marl.rl.tune.gains_from_json), "
+            f"got {G.dtype} shape {G.shape}"
+        )
+    G = G.astype(np.float64)
+    if np.isnan(G).any():  # (inf is allowed: a disabled limit is packed as inf)
+        i, j = np.argwhere(np.isnan(G))[0]
+        raise ValueError(f"gains: entry [{i}, {j}] is nan")
+    return G
 
 
 class BatchSim:
@@ -51,6 +69,11 @@ class BatchSim:
     them (``disturbances.mismatch.p > 0``), else (1, 1, n_params) shared by every vehicle
     (:func:`uuv_marl.dynamics.plant_params` picks the row; 224 fewer bytes per vehicle to
     stream each step).
+
+    Checked at construction (ValueError naming the argument): ``batch_size`` an integer
+    >= 1, ``controller`` a known law, ``alpha`` in [0, :data:`~uuv_marl.residual.ALPHA_MAX`],
+    ``tau_max`` three finite numbers > 0, ``gains`` (if given) a numeric (N, NG) array
+    without NaN (:func:`uuv_marl.control.layout.pack_gains`).
     """
 
     def __init__(
@@ -68,16 +91,22 @@ class BatchSim:
             raise ValueError(
                 f"controller: unknown {controller!r}; allowed: {sorted(L.CONTROLLERS)}"
             )
-        if int(batch_size) < 1:
-            raise ValueError(f"batch_size: must be >= 1, got {batch_size}")
+        if (
+            isinstance(batch_size, bool)
+            or not isinstance(batch_size, (int, np.integer))
+            or batch_size < 1
+        ):
+            raise ValueError(f"batch_size: must be an integer >= 1, got {batch_size!r}")
         self.scenario = sc
         self.B = B = int(batch_size)
         self.N = N = sc.n_vehicles
         self.dt = sc.dt
         self.controller = controller
         self.ctrl_kind = L.CONTROLLERS[controller]
-        self._alpha = float(alpha)
-        self.tau_max = np.asarray(tau_max, dtype=np.float64).copy()
+        self._alpha = check_alpha(alpha)
+        self.tau_max = check_tau_max(tau_max)
+        if gains is not None:
+            gains = _check_gains(gains, N)
         self.paths = build_paths(sc)
         self.bank = PathBank(self.paths)
         self.graph = CommGraph(np.asarray(sc.coordination.adjacency))

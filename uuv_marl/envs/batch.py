@@ -26,7 +26,7 @@ from uuv_marl.envs.reward import (
     weight_vector,
 )
 from uuv_marl.kernel import StepOutputs, compile_step, failure_code
-from uuv_marl.residual import MODES, TAU_MAX, check_alpha, check_tau_max
+from uuv_marl.residual import MODES, TAU_MAX
 from uuv_marl.scenario import _TOP_KEYS, Scenario, ScenarioError, load_scenario
 from uuv_marl.sim import F_OK, FAILURES, BatchSim
 
@@ -229,8 +229,6 @@ class BatchEnv:
     ):
         if mode not in MODES:
             raise ValueError(f"mode: unknown {mode!r}; allowed: {sorted(MODES)}")
-        alpha = check_alpha(alpha)
-        tau_max = check_tau_max(tau_max)
         sc = scenario_with_overrides(scenario, overrides, BatchEnv)
         self.scenario = sc
         self.mode = mode
