@@ -150,21 +150,10 @@ def test_train_set_unknown_key_is_refused_before_writing(tmp_path, capsys):
 @pytest.mark.parametrize(
     "item, words",
     [("gate.e0_m=-1", ("e0_m", "> 0")), ("gate.foo=1", ("foo", "hold_start")),
-     ("prioritized={replay: 1}", ("prioritized", "replay"))],
-)  # fmt: skip
-def test_train_set_bad_gate_is_a_one_line_error(item, words, tmp_path, capsys):
-    pytest.importorskip("stable_baselines3")
-    out = tmp_path / "run"
-    argv = ["train", "--distribution", "mixed_v0", "--timesteps", "10", "--out", str(out)]
-    assert main([*argv, "--set", item]) == 2
-    err = _one_line_error(capsys)
-    assert all(w in err for w in words), err
-    assert not out.exists()
-
-
-@pytest.mark.parametrize(
-    "item, words",
-    [("n_steps=abc", ("--set n_steps: expected an integer", "128", "'abc'")),
+     ("prioritized={replay: 1}", ("prioritized", "replay")),
+     # a value must be of the kind of the one it replaces (the block's, else PPO's default);
+     # before that check, n_steps=abc reached PPO(...) after the output was written
+     ("n_steps=abc", ("--set n_steps: expected an integer", "128", "'abc'")),
      ("n_steps=12.5", ("expected an integer", "12.5")),
      ("slot_vehicles=3", ("--set slot_vehicles: expected a list", "[2, 3")),
      ("learning_rate=fast", ("expected a number or lin_<number>", "'fast'")),
@@ -172,10 +161,7 @@ def test_train_set_bad_gate_is_a_one_line_error(item, words, tmp_path, capsys):
      ("zero_init=1", ("expected true or false",)),
      ("gamma=high", ("--set gamma: expected a number", "0.99"))],
 )  # fmt: skip
-def test_train_set_value_of_the_wrong_kind_is_refused_before_writing(item, words, tmp_path,
-                                                                       capsys):  # fmt: skip
-    """A --set value must be of the kind of the value it replaces (the block's, else PPO's
-    default); before the check, n_steps=abc reached PPO(...) after the output was written."""
+def test_train_set_bad_value_is_a_one_line_error_before_writing(item, words, tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
     out = tmp_path / "run"
     argv = ["train", "--distribution", "mixed_v0", "--timesteps", "10", "--out", str(out)]
