@@ -177,8 +177,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="override a hyperparameter (YAML value; dotted keys for nested ones, e.g. "
         "gate.e0_m=1.0); repeatable. With --distribution/--scenarios/--optimize: a key of "
         "the hyperparameter block (the project keys, the mixed-training keys such as gate, "
-        "slot_vehicles, select_scenarios, or a PPO argument; an unknown key is refused "
-        "before anything is written); with --backend rllib: lr, lr_final (default 0: linear "
+        "slot_vehicles, select_scenarios, or a PPO argument; an unknown key, or a value of "
+        "another kind than the one it replaces, is refused before anything is written); with --backend rllib: lr, lr_final (default 0: linear "
         "decay), reward_norm (default true: SB3's reward normaliser), reward_clip (default "
         "100), obs_norm, ... (uuv_marl.rl.rllib.DEFAULTS)",
     )
