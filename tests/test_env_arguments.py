@@ -370,9 +370,9 @@ def test_lazy_submodule_attribute_in_process(monkeypatch):
 # ------------------------------------------------------------------ BatchSim used directly
 @pytest.mark.parametrize(
     "kw, pattern",
-    [({"batch_size": 2.5}, r"^batch_size: must be an integer >= 1, got 2\.5"),
-     ({"batch_size": True}, r"^batch_size: .*got True"),
-     ({"batch_size": 0}, r"^batch_size: .*got 0"),
+    [({"batch_size": 2.5}, r"^batch_size: expected an integer, got float 2\.5"),
+     ({"batch_size": True}, r"^batch_size: expected an integer, got bool True"),
+     ({"batch_size": 0}, r"^batch_size: must be an integer >= 1, got 0"),
      ({"alpha": float("nan")}, r"^alpha: .*\[0, 10\], got nan"),
      ({"tau_max": (1.0, -2.0, 3.0)}, r"^tau_max: .*entry 1"),
      ({"gains": np.zeros((4, 52))}, r"^gains: expected a float array of shape \(5, 52\).*\(4, 52\)"),

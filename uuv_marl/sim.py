@@ -34,6 +34,7 @@ from uuv_marl.paths import Path, PathBank
 from uuv_marl.paths import build_paths as _build_paths
 from uuv_marl.residual import MODES, TAU_MAX, check_alpha, check_tau_max
 from uuv_marl.scenario import Scenario, load_scenario
+from uuv_marl.validators import _int
 
 
 def build_paths(scenario: Scenario) -> list[Path]:
@@ -91,14 +92,8 @@ class BatchSim:
             raise ValueError(
                 f"controller: unknown {controller!r}; allowed: {sorted(L.CONTROLLERS)}"
             )
-        if (
-            isinstance(batch_size, bool)
-            or not isinstance(batch_size, (int, np.integer))
-            or batch_size < 1
-        ):
-            raise ValueError(f"batch_size: must be an integer >= 1, got {batch_size!r}")
         self.scenario = sc
-        self.B = B = int(batch_size)
+        self.B = B = _int(batch_size, "batch_size", ge=1)
         self.N = N = sc.n_vehicles
         self.dt = sc.dt
         self.controller = controller

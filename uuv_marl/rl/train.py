@@ -66,6 +66,10 @@ def linear_schedule(initial: float):
     return schedule
 
 
+#: The PPO arguments that also take an rl-zoo ``lin_<x>`` schedule string
+SCHEDULE_KEYS = ("learning_rate", "clip_range")
+
+
 def _parse_schedule(v):
     if isinstance(v, str) and v.startswith("lin_"):
         return linear_schedule(float(v[4:]))
@@ -332,7 +336,7 @@ def train(
             gains_data = json.load(f)
         gains = gains_from_json(sc, gains_data)
     kwargs = {k: v for k, v in hp.items() if k not in PROJECT_KEYS}
-    for k in ("learning_rate", "clip_range"):
+    for k in SCHEDULE_KEYS:
         if k in kwargs:
             kwargs[k] = _parse_schedule(kwargs[k])
     kwargs["policy_kwargs"] = build_policy_kwargs(kwargs.get("policy_kwargs"))

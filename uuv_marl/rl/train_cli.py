@@ -178,8 +178,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "gate.e0_m=1.0); repeatable. With --distribution/--scenarios/--optimize: a key of "
         "the hyperparameter block (the project keys, the mixed-training keys such as gate, "
         "slot_vehicles, select_scenarios, or a PPO argument; an unknown key, or a value of "
-        "another kind than the one it replaces, is refused before anything is written); with --backend rllib: lr, lr_final (default 0: linear "
-        "decay), reward_norm (default true: SB3's reward normaliser), reward_clip (default "
+        "another kind than the one it replaces, is refused before anything is written); "
+        "with --backend rllib: lr, lr_final (default 0: linear decay), reward_norm (default true: SB3's reward normaliser), reward_clip (default "
         "100), obs_norm, ... (uuv_marl.rl.rllib.DEFAULTS)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

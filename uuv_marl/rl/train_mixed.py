@@ -82,8 +82,6 @@ def merge_overrides(hp: dict, overrides: dict | None) -> dict:
     return hp
 
 
-#: Keys that take a number or an rl-zoo ``lin_<x>`` schedule string
-_SCHEDULE_KEYS = ("learning_rate", "clip_range")
 #: Numeric keys that must be whole numbers (1e6 is fine, 12.5 is not)
 _INTEGER_KEYS = (
     "n_timesteps", "n_envs", "n_steps", "batch_size", "n_epochs", "eval_freq", "eval_episodes",
@@ -92,28 +90,23 @@ _INTEGER_KEYS = (
 )  # fmt: skip
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
 def _expected_kind(key: str, old: Any, v: Any) -> str | None:
     """None if ``v`` may replace ``old`` under ``key``, else the kind it must have."""
-    if key in _SCHEDULE_KEYS:
-        if _is_number(v):
-            return None
-        if isinstance(v, str) and v.startswith("lin_"):
-            try:
-                float(v[4:])
-                return None
-            except ValueError:
-                pass
-        return "a number or lin_<number>"
+    from uuv_marl.rl.train import SCHEDULE_KEYS, _parse_schedule
+    from uuv_marl.validators import _is_real
+
+    if key in SCHEDULE_KEYS:  # what the trainer will parse (train._parse_schedule)
+        try:
+            parsed = _parse_schedule(v)
+        except ValueError:
+            parsed = None
+        return None if _is_real(parsed) or callable(parsed) else "a number or lin_<number>"
     if key in _INTEGER_KEYS:
-        return None if _is_number(v) and float(v).is_integer() else "an integer"
+        return None if _is_real(v) and float(v).is_integer() else "an integer"
     if isinstance(old, bool):
         return None if isinstance(v, bool) else "true or false"
-    if _is_number(old):
-        return None if _is_number(v) else "a number"
+    if _is_real(old):
+        return None if _is_real(v) else "a number"
     if isinstance(old, str):
         return None if isinstance(v, str) else "a string"
     if isinstance(old, (list, tuple)):
@@ -331,6 +324,8 @@ def _init_from(src: str, venv, gate_cfg, kwargs: dict, seed: int, tb: str):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from uuv_marl.rl.train import SCHEDULE_KEYS
+
     files = {f: os.path.join(src, f) for f in (AF.BEST_MODEL, AF.BEST_VECNORMALIZE, AF.CONFIG)}
     missing = [f for f, p in files.items() if not os.path.exists(p)]
     if missing:
@@ -346,7 +341,7 @@ def _init_from(src: str, venv, gate_cfg, kwargs: dict, seed: int, tb: str):
             f"{k} ({src_gate.get(k)!r} vs {mine.get(k)!r})" for k in diff) + "; give the same gate")  # fmt: skip
     env = VecNormalize.load(files[AF.BEST_VECNORMALIZE], venv)
     env.training = True
-    custom = {k: kwargs[k] for k in ("learning_rate", "clip_range") if k in kwargs}
+    custom = {k: kwargs[k] for k in SCHEDULE_KEYS if k in kwargs}
     if "learning_rate" in custom:
         custom["lr_schedule"] = custom["learning_rate"]
     model = PPO.load(files[AF.BEST_MODEL], env=env, device="cpu", custom_objects=custom,
@@ -385,6 +380,7 @@ def train_mixed(
     from uuv_marl.rl.policies import build_policy_kwargs, zero_init_residual
     from uuv_marl.rl.train import (
         PROJECT_KEYS,
+        SCHEDULE_KEYS,
         _jsonable,
         _parse_schedule,
         _versions,
@@ -435,7 +431,7 @@ def train_mixed(
             gains_data = json.load(f)
     skip = set(PROJECT_KEYS) | set(MIXED_KEYS)
     kwargs = {k: v for k, v in hp.items() if k not in skip}
-    for k in ("learning_rate", "clip_range"):
+    for k in SCHEDULE_KEYS:
         if k in kwargs:
             kwargs[k] = _parse_schedule(kwargs[k])
     kwargs["policy_kwargs"] = build_policy_kwargs(kwargs.get("policy_kwargs"))
