@@ -368,6 +368,18 @@ def test_lazy_submodule_attribute_in_process(monkeypatch):
 
 
 # ------------------------------------------------------------------ BatchSim used directly
+def _los_violating_gains():
+    """paper_v0's packed gains with k2 raised until k2² > 4·eps2 (the LOS angle (5) is then
+    undefined for some z1): BatchSim and ReferenceController share one gains check
+    (uuv_marl.control.layout.check_gains), so the LOS condition is checked by both."""
+    from uuv_marl.control import layout as L
+    from uuv_marl.scenario import load_scenario
+
+    G = L.pack_gains(load_scenario("paper_v0"))
+    G[:, L.K2] = 2.0 * np.sqrt(G[:, L.EPS2]) * 1.5
+    return G
+
+
 @pytest.mark.parametrize(
     "kw, pattern",
     [({"batch_size": 2.5}, r"^batch_size: expected an integer, got float 2\.5"),
@@ -376,7 +388,9 @@ def test_lazy_submodule_attribute_in_process(monkeypatch):
      ({"alpha": float("nan")}, r"^alpha: .*\[0, 10\], got nan"),
      ({"tau_max": (1.0, -2.0, 3.0)}, r"^tau_max: .*entry 1"),
      ({"gains": np.zeros((4, 52))}, r"^gains: expected a float array of shape \(5, 52\).*\(4, 52\)"),
-     ({"gains": np.full((5, 52), np.nan)}, r"^gains: entry \[0, 0\] is nan")],
+     ({"gains": np.full((5, 52), np.nan)}, r"^gains: entry \[0, 0\] is nan"),
+     ({"gains": "paper"}, r"^gains: expected a float array of shape \(5, 52\).*<U5 shape \(\)"),
+     ({"gains": _los_violating_gains()}, r"^controller\.k2: k2²=.*must be <= 4\*eps2=.*vehicle 0")],
 )  # fmt: skip
 def test_batch_sim_refuses_bad_arguments_naming_them(kw, pattern):
     """BatchSim is public (the simulator without the env layer): its arguments are checked
@@ -396,3 +410,7 @@ def test_batch_sim_accepts_numpy_integers_and_packed_gains():
     sc = load_scenario("paper_v0")
     s = BatchSim(sc, np.int64(3), gains=pack_gains(sc))
     assert s.B == 3 and s.G.dtype == np.float64
+    # one packed row is every vehicle's, as in ReferenceController
+    G0 = pack_gains(sc)[0]
+    row = BatchSim(sc, 1, gains=G0)
+    np.testing.assert_array_equal(row.G, np.tile(G0, (sc.n_vehicles, 1)))

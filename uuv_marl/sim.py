@@ -42,24 +42,6 @@ def build_paths(scenario: Scenario) -> list[Path]:
     return _build_paths(scenario.vehicles)
 
 
-def _check_gains(gains, n_vehicles: int) -> np.ndarray:
-    """Packed gains ``G`` (n_vehicles, NG) as a float64 array without NaN, or ValueError
-    naming ``gains``, the expected shape and where such arrays come from."""
-    G = np.asarray(gains)
-    want = (n_vehicles, L.NG)
-    if G.shape != want or not np.issubdtype(G.dtype, np.number):
-        raise ValueError(
-            f"gains: expected a float array of shape {want} (one packed row per vehicle: "
-            f"uuv_marl.control.layout.pack_gains, or uuv_marl.rl.tune.gains_from_json), "
-            f"got {G.dtype} shape {G.shape}"
-        )
-    G = G.astype(np.float64)
-    if np.isnan(G).any():  # (inf is allowed: a disabled limit is packed as inf)
-        i, j = np.argwhere(np.isnan(G))[0]
-        raise ValueError(f"gains: entry [{i}, {j}] is nan")
-    return G
-
-
 class BatchSim:
     """B independent copies of a scenario, each with N vehicles.
 
@@ -74,7 +56,7 @@ class BatchSim:
     Checked at construction (ValueError naming the argument): ``batch_size`` an integer
     >= 1, ``controller`` a known law, ``alpha`` in [0, :data:`~uuv_marl.residual.ALPHA_MAX`],
     ``tau_max`` three finite numbers > 0, ``gains`` (if given) a numeric (N, NG) array
-    without NaN (:func:`uuv_marl.control.layout.pack_gains`).
+    without NaN that meets the LOS condition (:func:`uuv_marl.control.layout.check_gains`).
     """
 
     def __init__(
@@ -101,7 +83,7 @@ class BatchSim:
         self._alpha = check_alpha(alpha)
         self.tau_max = check_tau_max(tau_max)
         if gains is not None:
-            gains = _check_gains(gains, N)
+            gains = L.check_gains(gains, N)
         self.paths = build_paths(sc)
         self.bank = PathBank(self.paths)
         self.graph = CommGraph(np.asarray(sc.coordination.adjacency))

@@ -4,7 +4,7 @@ Public names (imported lazily, so ``from uuv_marl.control import layout`` stays 
 
 - :class:`ReferenceController` — policy object, measured (η, ν) → τ, for your own plant;
 - :func:`paper_control` / :func:`pid_control` — the compiled per-vehicle kernels;
-- :func:`pack_gains`, :func:`check_los_gains`, :data:`PID_DEFAULTS`, :data:`CONTROLLERS`
+- :func:`pack_gains`, :func:`check_gains`, :func:`check_los_gains`, :data:`PID_DEFAULTS`, :data:`CONTROLLERS`
   — packed gain layout (see :mod:`uuv_marl.control.layout`).
 """
 
@@ -18,6 +18,7 @@ __all__ = [
     "paper_control",
     "pid_control",
     "pack_gains",
+    "check_gains",
     "check_los_gains",
     "PID_DEFAULTS",
     "CONTROLLERS",
@@ -29,6 +30,7 @@ _WHERE = {
     "paper_control": "paper",
     "pid_control": "pid",
     "pack_gains": "layout",
+    "check_gains": "layout",
     "check_los_gains": "layout",
     "PID_DEFAULTS": "layout",
     "CONTROLLERS": "layout",

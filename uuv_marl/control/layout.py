@@ -110,6 +110,32 @@ def check_los_gains(G: np.ndarray) -> None:
             )
 
 
+def check_gains(gains, n_vehicles: int) -> np.ndarray:
+    """Packed gains ``G`` as a float64 (n_vehicles, NG) array, checked, or ValueError naming ``gains``.
+
+    A 1-d row of NG numbers is given to every vehicle. Checked: the shape, a numeric dtype,
+    no NaN (inf is allowed: a disabled limit is packed as inf) and the LOS condition
+    k² ≤ 4ε of :func:`check_los_gains`. Such arrays come from :func:`pack_gains` or
+    :func:`uuv_marl.rl.tune.gains_from_json`.
+    """
+    G = np.asarray(gains)
+    want = (n_vehicles, NG)
+    if G.ndim == 1 and G.shape[0] == NG:
+        G = np.broadcast_to(G, want)
+    if G.shape != want or not np.issubdtype(G.dtype, np.number):
+        raise ValueError(
+            f"gains: expected a float array of shape {want} (one packed row per vehicle: "
+            f"uuv_marl.control.layout.pack_gains, or uuv_marl.rl.tune.gains_from_json), "
+            f"got {G.dtype} shape {G.shape}"
+        )
+    G = np.array(G, dtype=np.float64)
+    if np.isnan(G).any():
+        i, j = np.argwhere(np.isnan(G))[0]
+        raise ValueError(f"gains: entry [{i}, {j}] is nan")
+    check_los_gains(G)
+    return G
+
+
 def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
     """Pack a :class:`~uuv_marl.scenario.Scenario`'s gains into ``G`` (n_vehicles, NG).
 

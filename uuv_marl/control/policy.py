@@ -126,12 +126,7 @@ class ReferenceController:
         if gains is None or isinstance(gains, dict):
             G = L.pack_gains(sc, gains)
         else:
-            G = np.array(gains, dtype=np.float64)
-            if G.ndim == 1:
-                G = np.broadcast_to(G, (N, G.shape[0])).copy()
-            if G.shape != (N, L.NG):
-                raise ValueError(f"gains: expected shape ({N}, {L.NG}), got {G.shape}")
-            L.check_los_gains(G)
+            G = L.check_gains(gains, N)
         self.G = np.ascontiguousarray(G)
         self.paths = build_paths(sc.vehicles)
         self.bank = PathBank(self.paths)
