@@ -387,9 +387,9 @@ def _los_violating_gains():
      ({"batch_size": 0}, r"^batch_size: must be an integer >= 1, got 0"),
      ({"alpha": float("nan")}, r"^alpha: .*\[0, 10\], got nan"),
      ({"tau_max": (1.0, -2.0, 3.0)}, r"^tau_max: .*entry 1"),
-     ({"gains": np.zeros((4, 52))}, r"^gains: expected a float array of shape \(5, 52\).*\(4, 52\)"),
-     ({"gains": np.full((5, 52), np.nan)}, r"^gains: entry \[0, 0\] is nan"),
-     ({"gains": "paper"}, r"^gains: expected a float array of shape \(5, 52\).*<U5 shape \(\)"),
+     ({"gains": np.zeros((4, 57))}, r"^gains: expected a float array of shape \(5, 57\).*\(4, 57\)"),
+     ({"gains": np.full((5, 57), np.nan)}, r"^gains: entry \[0, 0\] is nan"),
+     ({"gains": "paper"}, r"^gains: expected a float array of shape \(5, 57\).*<U5 shape \(\)"),
      ({"gains": _los_violating_gains()}, r"^controller\.k2: k2²=.*must be <= 4\*eps2=.*vehicle 0")],
 )  # fmt: skip
 def test_batch_sim_refuses_bad_arguments_naming_them(kw, pattern):

@@ -20,7 +20,6 @@ def test_there_are_patches():
     assert {p.name for p in PATCHES} >= {
         "round18_los_observer.patch",
         "round21_settled_bandwidth.patch",
-        "round26_nav_observer.patch",
     }
 
 
@@ -59,15 +58,3 @@ def test_settled_bandwidth_script_needs_its_patch():
     )
     assert r.returncode != 0
     assert "round21_settled_bandwidth.patch" in r.stderr
-
-
-@pytest.mark.parametrize("args", [[], ["--near-path"]], ids=["round26", "round26b"])
-def test_nav_observer_script_needs_its_patch(args):
-    r = subprocess.run(
-        [sys.executable, "agents/generalist/scripts/nav_observer.py", "--draws", "1", *args],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode != 0
-    assert "round26_nav_observer.patch" in r.stderr

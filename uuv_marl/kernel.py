@@ -297,7 +297,7 @@ def _env_impl(lo, hi, S, act, R, model, bank, graph, cfg, flags, active, t, step
                       tau_ref, tau_out, score)  # fmt: skip
         if do_control:
             control_phase(b, eta, nu, C, D, Pm, G, (br, kd, cf, ns), (A, deg), recv, use_recv,
-                          gam, ce, (noise, sigma, use_noise), ctrl_kind, dt, tau_ref)  # fmt: skip
+                          gam, ce, (noise, sigma, use_noise, tau_out), ctrl_kind, dt, tau_ref)  # fmt: skip
         if do_proc:
             advance_clock(b, t, steps, dt)
         if score or observe:

@@ -13,6 +13,7 @@ from numba import njit
 
 from uuv_marl.control import layout as L
 from uuv_marl.control.guard import pitch_guard, surge_guard
+from uuv_marl.control.observer import nav_observer
 from uuv_marl.control.paper import paper_control
 from uuv_marl.control.pid import pid_control
 from uuv_marl.coordination import coordination_error_i
@@ -45,14 +46,18 @@ def gamma_states(C, G, out):
 @njit(cache=True, inline="always")
 def vehicle_control(b, i, eta, nu, C, D, Pm, G, bank, ce, sensor, ctrl_kind, dt, tau_ref):
     """Reference controller on vehicle i's measured state (``sensor`` = (noise, sigma,
-    use_noise), ``bank`` = the path bank's (breaks, kinds, coef, nseg)); advances
+    use_noise, applied τ), ``bank`` = the path bank's (breaks, kinds, coef, nseg)); advances
     ``C[b, i]``, writes ``D[b, i]`` and ``tau_ref[b, i]``.  The pitch and surge guards
     (:mod:`uuv_marl.control.guard`) act on the paper law only."""
     br, kd, cf, ns = bank
-    noise, sigma, use_noise = sensor
+    noise, sigma, use_noise, tau_app = sensor
     mx, my, mz, mth, mps, mu, mv, mw, mq, mr = measure(
         eta[b, i], nu[b, i], noise[b, i], sigma, use_noise
     )
+    if G[i, L.OBS_WP] > 0.0:
+        mx, my, mz, mth, mps, mu, mv, mw, mq, mr = nav_observer(
+            Pm, G[i], C[b, i], tau_app[b, i], dt, mx, my, mz, mth, mps, mu, mv, mw, mq, mr
+        )
     if ctrl_kind == L.CTRL_PID:
         Tx, My, Mz = pid_control(
             Pm, G[i], C[b, i], mx, my, mz, mth, mps, mu, mv, mw, mq, mr, ce[b, i],

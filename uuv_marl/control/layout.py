@@ -52,7 +52,14 @@ ILOS_TS, ILOS_SETTLE = 47, 48
 # of the share s of time a rate command sat at the rate cap (s; 0 = off), the share s0 from
 # which the LOS ε grow (full at 2 s0) and their factor f there
 CYC_TS, CYC_S0, CYC_F = 49, 50, 51
-NG = 52
+# navigation observer (uuv_marl.control.observer): bandwidths ω_p of the position/attitude
+# and ω_v of the velocity channels (rad/s; 0 = off), noise-gate threshold s (m; 0 = no gate:
+# the estimate is always read) and its σ̂ filter time constant T_n (s), near-path band b
+# of the filtered errors y_f, z_f (m; inf = no band)
+OBS_WP, OBS_WV = 52, 53
+OBS_SLO, OBS_TN = 54, 55
+OBS_BAND = 56
+NG = 57
 
 # ---- controller state C (B, N, NC)
 C_TAU, C_S, C_R1F, C_Q1F, C_VDF, C_IPSI, C_ITH, C_IU = range(8)
@@ -60,7 +67,18 @@ C_IY1, C_IZ1 = 8, 9  # integral-LOS states y_int, z_int (m) of the paper law
 C_YF, C_ZF = 10, 11  # the integral LOS's low-pass filtered y1, z1 (m), read by its deadband
 C_YQ, C_ZQ = 12, 13  # the same with the settle test's faster filter (m)
 C_SAT = 14  # share of the last T_s seconds with a rate command at the cap (cycle look-ahead)
-NC = 15
+# navigation observer: estimate (x, y, z, θ, ψ, u, v, w, q, r), NED velocity bias (3),
+# acceleration biases (u, v, w, q, r), attitude-rate biases (θ, ψ), on flag, the last two
+# measured positions (6), the filtered noise statistic σ̂² and the sample count
+C_OBS = 15
+C_OBS_C = 25
+C_OBS_B = 28
+C_OBS_A = 33
+C_OBS_ON = 35
+C_OBS_M1 = 36
+C_OBS_V = 42
+C_OBS_K = 43
+NC = 44
 
 # ---- diagnostics D (B, N, ND)
 D_X1, D_Y1, D_Z1, D_PSIE, D_THE, D_AY, D_AZ, D_VBARD, D_SDOT, D_R1, D_Q1 = range(11)
@@ -187,6 +205,11 @@ def pack_gains(scenario, pid: dict | None = None) -> np.ndarray:
     G[:, CYC_TS] = 0.0  # no cycle-triggered look-ahead
     G[:, CYC_S0] = 1.0
     G[:, CYC_F] = 1.0
+    G[:, OBS_WP] = 0.0  # no navigation observer
+    G[:, OBS_WV] = 0.0
+    G[:, OBS_SLO] = 0.0
+    G[:, OBS_TN] = 5.0
+    G[:, OBS_BAND] = np.inf
     check_los_gains(G)
     return G
 

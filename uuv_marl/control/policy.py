@@ -147,7 +147,7 @@ class ReferenceController:
             self._ce3[0],
             self._tau3[0],
         )
-        self._sensor = (np.zeros((1, N, 10)), np.zeros(10), False)
+        self._sensor = (np.zeros((1, N, 10)), np.zeros(10), False, self._tau3)
         b = self.bank
         self._bank = (b.breaks, b.kinds, b.coef, b.nseg)
         self._graph = (self.A, self.deg)

@@ -111,7 +111,12 @@ GAIN_KEYS = GAIN_NAMES + (
     "ilos_deadband_m", "ilos_leak_s", "ilos_settle_m", "ilos_settle_filter_s",
     "los_speed_ref_mps", "los_speed_power",
     "cycle_filter_s", "cycle_share", "cycle_eps_factor",
+    "obs_pos_rad_s", "obs_vel_rad_s", "obs_noise_m", "obs_noise_filter_s", "obs_band_m",
 )  # fmt: skip
+
+
+#: the navigation observer's keys besides its switch obs_pos_rad_s
+OBS_KEYS = {"obs_vel_rad_s", "obs_noise_m", "obs_noise_filter_s", "obs_band_m"}
 
 
 def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
@@ -138,7 +143,11 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     a rate command at its cap exceeds ``g["cycle_share"]`` (s0, default 0.3; full at 2 s0)
     (:func:`uuv_marl.control.paper.cycle_weight`).  ``g["los_speed_ref_mps"]`` and
     ``g["los_speed_power"]`` scale both ε with the nominal speed (:func:`los_speed_factor`).
-    Any key not in
+    ``g["obs_pos_rad_s"]`` (ω_p) switches on the navigation observer
+    (:mod:`uuv_marl.control.observer`): ``obs_vel_rad_s`` (ω_v, default ω_p),
+    ``obs_noise_m`` (the noise gate's threshold, default 0: no gate),
+    ``obs_noise_filter_s`` (default 5 s) and ``obs_band_m`` (the near-path gate, default
+    none); any of these without ``obs_pos_rad_s`` raises ValueError.  Any key not in
     :data:`GAIN_KEYS` raises ValueError naming it."""
     unknown = sorted(set(g) - set(GAIN_KEYS))
     if unknown:
@@ -194,6 +203,20 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
         G[:, L.CYC_TS] = _num(g["cycle_filter_s"], "cycle_filter_s", gt=0.0, le=ILOS_FILTER_MAX)
         G[:, L.CYC_S0] = _num(g.get("cycle_share", 0.3), "cycle_share", gt=0.0, lt=0.5)
         G[:, L.CYC_F] = _num(g.get("cycle_eps_factor", 1.5), "cycle_eps_factor", ge=1.0, le=10.0)
+    if g.get("obs_pos_rad_s") is not None:
+        G[:, L.OBS_WP] = _num(g["obs_pos_rad_s"], "obs_pos_rad_s", gt=0.0, le=10.0)
+        G[:, L.OBS_WV] = _num(
+            g.get("obs_vel_rad_s", g["obs_pos_rad_s"]), "obs_vel_rad_s", gt=0.0, le=10.0
+        )
+        G[:, L.OBS_SLO] = _num(g.get("obs_noise_m", 0.0), "obs_noise_m", ge=0.0, le=1.0)
+        G[:, L.OBS_TN] = _num(
+            g.get("obs_noise_filter_s", 5.0), "obs_noise_filter_s", gt=0.0, le=ILOS_FILTER_MAX
+        )
+        if g.get("obs_band_m") is not None:
+            G[:, L.OBS_BAND] = _num(g["obs_band_m"], "obs_band_m", gt=0.0, le=ILOS_BAND_MAX)
+    elif g.keys() & OBS_KEYS:
+        key = sorted(g.keys() & OBS_KEYS)[0]
+        raise ValueError(f"{key}: needs obs_pos_rad_s (the navigation observer's bandwidth)")
     if g.get("los_speed_ref_mps") is not None:
         G[:, [L.EPS1, L.EPS2]] *= los_speed_factor(
             G[:, L.V_D], g["los_speed_ref_mps"], g.get("los_speed_power", 1.0)

@@ -1,15 +1,13 @@
 """Rounds 26 and 26b: a navigation observer with a noise gate in the base law, on the tune draws.
 
-Usage (from the repository root, in a checkout of the commit that
-agents/generalist/experiments/BASES.json names for the patch; ~1 min on 2 cores once
-compiled, the first run compiles for a few minutes):
+Usage (from the repository root; ~1 min on 2 cores once compiled, the first run compiles
+for a few minutes):
 
-    git apply agents/generalist/experiments/round26_nav_observer.patch
     python agents/generalist/scripts/nav_observer.py --json /tmp/round26_grid.json
     python agents/generalist/scripts/nav_observer.py --near-path --json /tmp/round26b_grid.json
-    git apply -R agents/generalist/experiments/round26_nav_observer.patch
 
-The patch adds :mod:`uuv_marl.control.observer`: the law reads a model-based estimate of
+Rounds 26 and 26b ran with the observer as an experiment patch; it has since landed as
+:mod:`uuv_marl.control.observer` (off unless ``obs_pos_rad_s`` is set): the law reads a model-based estimate of
 its state (bandwidths ω_p of position and attitude, ω_v of the velocities, gains keys
 ``obs_pos_rad_s``, ``obs_vel_rad_s``) blended with the raw measurement by a noise gate
 (threshold s, ``obs_noise_m``, σ̂ filtered with ``obs_noise_filter_s`` = 10 s) and, with
@@ -71,8 +69,7 @@ def main(argv=None) -> str:
     if near:
         argv.remove("--near-path")
     doc = __doc__ + "\n\n--near-path: round 26b's grid (the near-path gate)."
-    return cli(doc, variants_b if near else variants, REF, "noisy", argv,
-               patch="round26_nav_observer.patch")  # fmt: skip
+    return cli(doc, variants_b if near else variants, REF, "noisy", argv)
 
 
 if __name__ == "__main__":
