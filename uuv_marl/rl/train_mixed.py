@@ -14,6 +14,11 @@ over scenarios of cost / base-law cost − 1 (``select/cost_vs_base``; the base 
 residual's own analytic law, i.e. ``analytic_tuned``), and the best model is saved as
 ``best_model.zip`` (+ ``best_model_vecnormalize.pkl``).  ``config.json`` is written at the
 start (so a run cut short still leaves a loadable agent) and rewritten at the end.
+
+``select_also`` (a list of distribution names, default none) adds the first
+``select_scenarios`` draws of each of those distributions' ``select`` ranges to the
+selection set, so that a checkpoint is also judged on, e.g., the full-disturbance corner
+(``["mixed_v1_full"]``); the score is then the mean over all of them.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ MIXED_KEYS = (
     "slot_repeats",
     "select_scenarios",
     "select_episodes",
+    "select_also",
     "max_wall_s",
     "prioritized",
     "init_from",
@@ -184,10 +190,31 @@ def check_hyperparams(
                 f"prioritized: unknown keys {bad} (from {origin('prioritized')}); "
                 f"allowed: {sorted(PRIORITIZED_DEFAULTS)}"
             )
+    _check_select_also(hp.get("select_also"), origin("select_also"))
     try:
         return GateConfig.from_dict(dict(hp.get("gate") or {}))
     except ValueError as exc:
         raise ConfigError(f"{exc} (from {origin('gate')})") from exc
+
+
+def _check_select_also(names, where: str) -> None:
+    """``select_also`` is a list of bundled distribution names (module doc)."""
+    from uuv_marl.distribution import list_distributions
+    from uuv_marl.errors import ConfigError
+
+    if names is None:
+        return
+    known = list_distributions()
+    if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
+        raise ConfigError(
+            f"select_also: expected a list of distribution names (from {where}), got {names!r}"
+        )
+    for n in names:
+        if n not in known:
+            raise ConfigError(
+                f"select_also: unknown distribution {n!r} (from {where}); "
+                f"allowed: {', '.join(known)}"
+            )
 
 
 def resolve_base_gains(
@@ -469,7 +496,15 @@ def train_mixed(
 
     from uuv_marl.rl.selection import selection_set
 
-    sel = selection_set(dist, scenarios and scs, int(hp.get("select_scenarios", 12)), seed_ranges)
+    n_sel = int(hp.get("select_scenarios", 12))
+    sel = selection_set(dist, scenarios and scs, n_sel, seed_ranges)
+    if hp.get("select_also"):
+        if dist is None:
+            from uuv_marl.errors import ConfigError
+
+            raise ConfigError("select_also: needs train --distribution (not --scenarios)")
+        for extra in hp["select_also"]:
+            sel += selection_set(_load_dist(extra)[0], None, n_sel, seed_ranges)
     ep_seeds = range(int(hp.get("eval_seed0", 10_000)),
                      int(hp.get("eval_seed0", 10_000)) + int(hp.get("select_episodes", 2)))  # fmt: skip
     cfg: dict[str, Any] = {
