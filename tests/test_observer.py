@@ -97,3 +97,25 @@ def test_noise_statistic_and_estimate():
     e_meas = np.sqrt(((meas[-600:] - true[-600:, :, :3]) ** 2).mean())
     e_est = np.sqrt(((est[-600:] - true[-600:, :, :3]) ** 2).mean())
     assert e_est < 0.3 * e_meas, (e_est, e_meas)  # measured 18 mm against 100 mm
+
+
+def test_observer_on_is_deterministic_and_reset():
+    """With the observer on and the gate open (sensor noise), the same seed gives the same
+    trajectory bit for bit, and a second reset of the same BatchSim starts the observer
+    afresh (its state is the controller state, zeroed by reset)."""
+    sc = load_scenario("paper_noise_v0")
+    G = apply_gains(sc, dict(_law("mixed_v1_zone7"), obs_band_m=None))
+    _, t1, _, e1 = _run(sc, G, 300, seed=7)
+    sim, t2, _, e2 = _run(sc, G, 300, seed=7)
+    assert np.array_equal(t1, t2) and np.array_equal(e1, e2)
+    rng = np.random.default_rng(7)
+    sim.reset(rng)
+    again = []
+    for _ in range(300):
+        sim.step(rng)
+        again.append(sim.eta[0].copy())
+    assert np.array_equal(np.array(again), t1)
+    assert np.isfinite(e1).all()
+    # the observer acts here: the law without it moves the vehicles differently
+    _, t0, _, _ = _run(sc, apply_gains(sc, _law("mixed_v1_zone6b")), 300, seed=7)
+    assert np.abs(t1 - t0).max() > 0.01
