@@ -52,6 +52,11 @@ def test_off_by_default_and_validated():
     g = dict(_law("mixed_v1_zone6b"), obs_band_m=0.1)  # a setting without the observer
     with pytest.raises(ValueError, match="obs_band_m: needs obs_pos_rad_s"):
         apply_gains(sc, g)
+    # the near-path gate reads the integral LOS's filtered errors: without that filter
+    # they stay 0 and the gate would always be open
+    g = dict(_law("mixed_v1_guards"), obs_pos_rad_s=0.5, obs_band_m=0.1)
+    with pytest.raises(ValueError, match="obs_band_m: needs ilos_filter_s > 0"):
+        apply_gains(sc, g)
 
 
 def test_closed_gate_is_bit_identical():

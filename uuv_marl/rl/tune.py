@@ -146,8 +146,8 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
     ``g["obs_pos_rad_s"]`` (ω_p) switches on the navigation observer
     (:mod:`uuv_marl.control.observer`): ``obs_vel_rad_s`` (ω_v, default ω_p),
     ``obs_noise_m`` (the noise gate's threshold, default 0: no gate),
-    ``obs_noise_filter_s`` (default 5 s) and ``obs_band_m`` (the near-path gate, default
-    none); any of these without ``obs_pos_rad_s`` raises ValueError.  Any key not in
+    ``obs_noise_filter_s`` (default 5 s) and ``obs_band_m`` (the near-path gate on the
+    integral LOS's filtered errors, so it needs ``ilos_filter_s`` > 0; default none); any of these without ``obs_pos_rad_s`` raises ValueError.  Any key not in
     :data:`GAIN_KEYS` raises ValueError naming it."""
     unknown = sorted(set(g) - set(GAIN_KEYS))
     if unknown:
@@ -213,6 +213,11 @@ def apply_gains(scenario, g: dict[str, float]) -> np.ndarray:
             g.get("obs_noise_filter_s", 5.0), "obs_noise_filter_s", gt=0.0, le=ILOS_FILTER_MAX
         )
         if g.get("obs_band_m") is not None:
+            if not G[:, L.ILOS_TF].min() > 0.0:  # the gate reads the filter's states
+                raise ValueError(
+                    "obs_band_m: needs ilos_filter_s > 0 (the near-path gate reads the "
+                    "integral LOS's filtered errors)"
+                )
             G[:, L.OBS_BAND] = _num(g["obs_band_m"], "obs_band_m", gt=0.0, le=ILOS_BAND_MAX)
     elif g.keys() & OBS_KEYS:
         key = sorted(g.keys() & OBS_KEYS)[0]
