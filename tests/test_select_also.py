@@ -49,3 +49,11 @@ def test_bad_select_also_is_refused_before_anything_is_written(tmp_path, value, 
         train_mixed(distribution="mixed_v1", out=str(out), timesteps=256, progress=False,
                     hp_overrides=dict(TINY, select_also=value))  # fmt: skip
     assert not out.exists()
+
+
+def test_select_also_needs_a_distribution(tmp_path):
+    out = tmp_path / "agent"
+    with pytest.raises(ConfigError, match=r"^select_also: needs train --distribution"):
+        train_mixed(scenarios=["paper_v0"], out=str(out), timesteps=256, progress=False,
+                    hp_overrides=dict(TINY, select_also=["mixed_v1_full"]))  # fmt: skip
+    assert not out.exists()

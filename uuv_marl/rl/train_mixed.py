@@ -434,6 +434,10 @@ def train_mixed(
     block = load_hyperparams(hp_path, distribution or "mixed_v0")
     hp = merge_overrides(block, hp_overrides)
     gate_cfg = check_hyperparams(hp, hp_overrides, hp_path, block)  # before anything is written
+    if hp.get("select_also") and dist is None:
+        from uuv_marl.errors import ConfigError
+
+        raise ConfigError("select_also: needs train --distribution (not --scenarios)")
     hp_used = dict(hp)
     plr = hp.get("prioritized")
     if plr:
@@ -499,10 +503,6 @@ def train_mixed(
     n_sel = int(hp.get("select_scenarios", 12))
     sel = selection_set(dist, scenarios and scs, n_sel, seed_ranges)
     if hp.get("select_also"):
-        if dist is None:
-            from uuv_marl.errors import ConfigError
-
-            raise ConfigError("select_also: needs train --distribution (not --scenarios)")
         for extra in hp["select_also"]:
             sel += selection_set(_load_dist(extra)[0], None, n_sel, seed_ranges)
     ep_seeds = range(int(hp.get("eval_seed0", 10_000)),
